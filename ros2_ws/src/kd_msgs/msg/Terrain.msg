@@ -1,0 +1,2 @@
+# Terrain: an ordered list of convex surfaces (world frame).
+Surface[] surfaces
