@@ -22,28 +22,26 @@ from kd_core.plan import (
 from kd_core.robots import EndEffector, RobotModel, load_robot, robot_names
 from kd_core.terrain import Surface, Terrain
 
-__all__ = sorted(
-    [
-        "ContactPhase",
-        "ContactPlan",
-        "EndEffector",
-        "FeedbackGains",
-        "InfeasibleProblem",
-        "InvalidMotion",
-        "InvalidPlan",
-        "InvalidSurface",
-        "KdError",
-        "MotionPlan",
-        "PlanSample",
-        "PlanStats",
-        "RobotModel",
-        "SolverFailed",
-        "Surface",
-        "Terrain",
-        "UnknownRobot",
-        "interpolate_configuration",
-        "load_robot",
-        "robot_names",
-        "slerp",
-    ]
-)
+__all__ = [
+    "ContactPhase",
+    "ContactPlan",
+    "EndEffector",
+    "FeedbackGains",
+    "InfeasibleProblem",
+    "InvalidMotion",
+    "InvalidPlan",
+    "InvalidSurface",
+    "KdError",
+    "MotionPlan",
+    "PlanSample",
+    "PlanStats",
+    "RobotModel",
+    "SolverFailed",
+    "Surface",
+    "Terrain",
+    "UnknownRobot",
+    "interpolate_configuration",
+    "load_robot",
+    "robot_names",
+    "slerp",
+]

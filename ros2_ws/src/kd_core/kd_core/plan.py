@@ -60,7 +60,7 @@ def interpolate_configuration(q0: np.ndarray, q1: np.ndarray, s: float) -> np.nd
     return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ContactPhase:
     """One effector in contact over [t_start, t_end] at a fixed pose.
 
@@ -81,9 +81,20 @@ class ContactPhase:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", np.asarray(self.position, dtype=float).reshape(3))
-        object.__setattr__(
-            self, "orientation", np.asarray(self.orientation, dtype=float).reshape(4)
+        object.__setattr__(self, "orientation", np.asarray(self.orientation, dtype=float).reshape(4))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ContactPhase):
+            return NotImplemented
+        return (
+            (self.effector, self.t_start, self.t_end, self.surface)
+            == (other.effector, other.t_start, other.t_end, other.surface)
+            and np.array_equal(self.position, other.position)
+            and np.array_equal(self.orientation, other.orientation)
         )
+
+    def __hash__(self) -> int:
+        return hash((self.effector, self.t_start, self.t_end, self.surface))
 
     @property
     def duration(self) -> float:
@@ -101,9 +112,7 @@ class ContactPlan:
     robot: str = ""
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "phases", tuple(sorted(self.phases, key=lambda p: (p.effector, p.t_start)))
-        )
+        object.__setattr__(self, "phases", tuple(sorted(self.phases, key=lambda p: (p.effector, p.t_start))))
 
     def effectors(self) -> list[str]:
         return sorted({p.effector for p in self.phases})

@@ -49,15 +49,11 @@ class Surface:
                 f"surface {self.name!r}: vertices must have shape (n, 3), got {vertices.shape}"
             )
         if vertices.shape[0] < 3:
-            raise InvalidSurface(
-                f"surface {self.name!r}: needs at least 3 vertices, got {vertices.shape[0]}"
-            )
+            raise InvalidSurface(f"surface {self.name!r}: needs at least 3 vertices, got {vertices.shape[0]}")
         if not np.all(np.isfinite(vertices)):
             raise InvalidSurface(f"surface {self.name!r}: vertices must be finite")
         if not np.isfinite(self.friction) or self.friction < 0.0:
-            raise InvalidSurface(
-                f"surface {self.name!r}: friction={self.friction} must be finite and >= 0"
-            )
+            raise InvalidSurface(f"surface {self.name!r}: friction={self.friction} must be finite and >= 0")
         centroid = vertices.mean(axis=0)
         # Newell's method: robust polygon normal, orientation from the vertex order.
         normal = np.zeros(3)
@@ -171,8 +167,7 @@ class Terrain:
 
     def to_dicts(self) -> list[dict]:
         return [
-            {"name": s.name, "vertices": s.vertices.tolist(), "friction": s.friction}
-            for s in self.surfaces
+            {"name": s.name, "vertices": s.vertices.tolist(), "friction": s.friction} for s in self.surfaces
         ]
 
     @staticmethod

@@ -1,0 +1,229 @@
+r"""Reference problem of Sec. 5.6.1: a 2-DOF planar arm passing through three via points.
+
+Dynamics :math:`M(q)\ddot q + C(q,\dot q)\dot q + B_f \dot q = \tau` (horizontal plane, no
+external force, so the :math:`J^T\lambda` term of the thesis is zero), state
+:math:`x = [q_1, q_2, \dot q_1, \dot q_2]`, explicit Euler step (36):
+:math:`x_{k+1} = x_k + \Delta t\,[\dot q; M^{-1}(\tau - C\dot q - B_f\dot q)]`.
+
+Two-link arm parameters of the iLQG literature (Li & Todorov 2004): m = (1.4, 1.0) kg,
+link lengths (0.30, 0.33) m, CoM distances (0.11, 0.16) m, inertias (0.025, 0.045) kg m^2,
+joint friction B_f = [[0.05, 0.025], [0.025, 0.05]] N m s. With
+:math:`a_1 = I_1 + I_2 + m_2 l_1^2`, :math:`a_2 = m_2 l_1 s_2`, :math:`a_3 = I_2`:
+:math:`M = [[a_1 + 2a_2\cos q_2, a_3 + a_2\cos q_2], [a_3 + a_2 \cos q_2, a_3]]`,
+:math:`C\dot q = a_2 \sin q_2 [-\dot q_2(2\dot q_1 + \dot q_2), \dot q_1^2]`.
+
+Cost of the form of Sec. 5.6.1 on the end-effector position p(q) and velocity
+:math:`\dot p = J(q)\dot q` (Cartesian, 4D):
+
+.. math::
+    \mathcal J = \sum_k \tfrac12 r \|\tau_k\|^2 \Delta t
+    + \sum_{i=1}^{3} \tfrac12 \|[p; \dot p](x_{k_i}) - x_i\|^2_{W_{via}}
+    + \tfrac12 \|[p;\dot p](x_N) - x_{goal}\|^2_{W_f}
+
+The quadratic expansion is Gauss-Newton (:math:`\Phi^T W \Phi` with :math:`\Phi = \partial[p;\dot p]/\partial x`;
+the gradient is exact). Noise: additive joint-torque disturbance,
+:math:`C_k = \sqrt{\Delta t}\,[0; M^{-1}(q)]`, :math:`\Omega = \omega I_2` [N^2 m^2 s]; full-state
+measurement y = x + γ with per-step covariance :math:`\Gamma = \gamma I_4`; initial estimate
+covariance :math:`\Sigma_0 = \varsigma_0 I_4`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from kd_feedback.gains.problem import CostExpansion, OptimalControlProblem
+
+LINK_LENGTHS = (0.30, 0.33)
+COM_DISTANCES = (0.11, 0.16)
+MASSES = (1.4, 1.0)
+INERTIAS = (0.025, 0.045)
+FRICTION = np.array([[0.05, 0.025], [0.025, 0.05]])
+
+
+def forward_kinematics(q: np.ndarray) -> np.ndarray:
+    """End-effector position (2,) [m] of joint angles q (2,) [rad]."""
+    l1, l2 = LINK_LENGTHS
+    return np.array([l1 * np.cos(q[0]) + l2 * np.cos(q[0] + q[1]), l1 * np.sin(q[0]) + l2 * np.sin(q[0] + q[1])])
+
+
+def end_effector_jacobian(q: np.ndarray) -> np.ndarray:
+    """(2, 2) Jacobian dp/dq."""
+    l1, l2 = LINK_LENGTHS
+    s1, c1 = np.sin(q[0]), np.cos(q[0])
+    s12, c12 = np.sin(q[0] + q[1]), np.cos(q[0] + q[1])
+    return np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
+
+
+def task_state(x: np.ndarray) -> np.ndarray:
+    """[p (2); p_dot (2)] of the arm state x."""
+    return np.concatenate([forward_kinematics(x[:2]), end_effector_jacobian(x[:2]) @ x[2:]])
+
+
+def task_jacobian(x: np.ndarray) -> np.ndarray:
+    r"""(4, 4) :math:`\Phi = \partial [p; \dot p] / \partial x`."""
+    l1, l2 = LINK_LENGTHS
+    q, dq = x[:2], x[2:]
+    s1, c1 = np.sin(q[0]), np.cos(q[0])
+    s12, c12 = np.sin(q[0] + q[1]), np.cos(q[0] + q[1])
+    w = dq[0] + dq[1]
+    J = end_effector_jacobian(q)
+    dpdot_dq = np.array(
+        [[-l1 * c1 * dq[0] - l2 * c12 * w, -l2 * c12 * w], [-l1 * s1 * dq[0] - l2 * s12 * w, -l2 * s12 * w]]
+    )
+    out = np.zeros((4, 4))
+    out[:2, :2] = J
+    out[2:, :2] = dpdot_dq
+    out[2:, 2:] = J
+    return out
+
+
+class TwoLinkArmProblem(OptimalControlProblem):
+    """The via-point task of Fig. 34 (see the module docstring).
+
+    Args:
+        process_noise: omega, joint-torque noise intensity [N^2 m^2 s] (Omega = omega I).
+        measurement_noise: gamma, per-step measurement covariance (Gamma = gamma I_4).
+        initial_covariance: varsigma_0, initial estimation covariance (Sigma_0 = varsigma_0 I_4).
+        duration_sec, dt: horizon [s] and step [s].
+        q_start: (2,) initial joint angles [rad] (at rest).
+        via_configurations: joint angles whose end-effector positions are the via points, and the
+            goal (last entry); via points are spread evenly in time, the goal is at the end.
+        via_weight, via_velocity_weight, goal_weight, goal_velocity_weight, control_weight: cost weights.
+    """
+
+    state_dim = 4
+    control_dim = 2
+
+    def __init__(
+        self,
+        process_noise: float = 0.0,
+        measurement_noise: float = 0.0,
+        initial_covariance: float = 0.0,
+        duration_sec: float = 1.0,
+        dt: float = 0.01,
+        q_start: tuple[float, float] = (0.3, 1.9),
+        via_configurations: tuple[tuple[float, float], ...] = ((0.55, 1.5), (0.9, 1.75), (1.15, 1.3), (1.5, 1.6)),
+        via_weight: float = 2e4,
+        via_velocity_weight: float = 0.0,
+        goal_weight: float = 2e4,
+        goal_velocity_weight: float = 2e2,
+        control_weight: float = 1e-2,
+    ) -> None:
+        for name, value in (("process_noise", process_noise), ("measurement_noise", measurement_noise),
+                            ("initial_covariance", initial_covariance)):  # fmt: skip
+            if not np.isfinite(value) or value < 0.0:
+                raise ValueError(f"{name}={value} must be finite and >= 0")
+        if dt <= 0.0 or duration_sec <= dt:
+            raise ValueError(f"need 0 < dt={dt} < duration_sec={duration_sec}")
+        self.dt = float(dt)
+        self.horizon = int(round(duration_sec / dt))
+        self.x0 = np.array([q_start[0], q_start[1], 0.0, 0.0])
+        self.omega = float(process_noise)
+        self.gamma = float(measurement_noise)
+        self.sigma0 = float(initial_covariance)
+        targets = [forward_kinematics(np.array(c)) for c in via_configurations]
+        n_via = len(targets) - 1
+        self.via_knots = tuple(int(round(self.horizon * (i + 1) / (n_via + 1))) for i in range(n_via))
+        self.via_targets = tuple(np.concatenate([t, np.zeros(2)]) for t in targets[:-1])
+        self.goal = np.concatenate([targets[-1], np.zeros(2)])
+        self.W_via = np.diag([via_weight, via_weight, via_velocity_weight, via_velocity_weight])
+        self.W_goal = np.diag([goal_weight, goal_weight, goal_velocity_weight, goal_velocity_weight])
+        self.control_weight = float(control_weight)
+        a1 = INERTIAS[0] + INERTIAS[1] + MASSES[1] * LINK_LENGTHS[0] ** 2
+        a2 = MASSES[1] * LINK_LENGTHS[0] * COM_DISTANCES[1]
+        a3 = INERTIAS[1]
+        self._a = (a1, a2, a3)
+
+    # --- dynamics ----------------------------------------------------------------------------
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        a1, a2, a3 = self._a
+        c2 = np.cos(q[1])
+        return np.array([[a1 + 2 * a2 * c2, a3 + a2 * c2], [a3 + a2 * c2, a3]])
+
+    def _acceleration(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a2 = self._a[1]
+        q, dq = x[:2], x[2:]
+        coriolis = a2 * np.sin(q[1]) * np.array([-dq[1] * (2 * dq[0] + dq[1]), dq[0] ** 2])
+        M = self.mass_matrix(q)
+        Minv = np.linalg.inv(M)
+        return Minv @ (u - coriolis - FRICTION @ dq), M, Minv
+
+    def dynamics(self, k: int, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        ddq, _, _ = self._acceleration(x, u)
+        return x + self.dt * np.concatenate([x[2:], ddq])
+
+    def dynamics_jacobians(self, k: int, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Analytic (A, B) of the Euler step (see the module docstring)."""
+        a2 = self._a[1]
+        q, dq = x[:2], x[2:]
+        ddq, _, Minv = self._acceleration(x, u)
+        s2, c2 = np.sin(q[1]), np.cos(q[1])
+        dM_dq2 = np.array([[-2 * a2 * s2, -a2 * s2], [-a2 * s2, 0.0]])
+        dc_dq2 = a2 * c2 * np.array([-dq[1] * (2 * dq[0] + dq[1]), dq[0] ** 2])
+        dc_ddq = a2 * s2 * np.array([[-2 * dq[1], -2 * dq[0] - 2 * dq[1]], [2 * dq[0], 0.0]])
+        dddq_dq = np.zeros((2, 2))
+        dddq_dq[:, 1] = Minv @ (-dc_dq2 - dM_dq2 @ ddq)
+        dddq_ddq = Minv @ (-dc_ddq - FRICTION)
+        A = np.eye(4)
+        A[:2, 2:] += self.dt * np.eye(2)
+        A[2:, :2] += self.dt * dddq_dq
+        A[2:, 2:] += self.dt * dddq_ddq
+        B = np.zeros((4, 2))
+        B[2:] = self.dt * Minv
+        return A, B
+
+    def process_noise(self, k: int, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        C = np.zeros((4, 2))
+        C[2:] = np.sqrt(self.dt) * np.linalg.inv(self.mass_matrix(x[:2]))
+        return C, self.omega * np.eye(2)
+
+    def measurement_noise(self, k: int, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.eye(4), self.gamma * np.eye(4)
+
+    def initial_covariance(self) -> np.ndarray:
+        return self.sigma0 * np.eye(4)
+
+    # --- cost --------------------------------------------------------------------------------
+    def _target(self, k: int) -> tuple[np.ndarray, np.ndarray] | None:
+        if k in self.via_knots:
+            return self.via_targets[self.via_knots.index(k)], self.W_via
+        return None
+
+    def running_cost(self, k: int, x: np.ndarray, u: np.ndarray) -> float:
+        value = 0.5 * self.control_weight * float(u @ u) * self.dt
+        target = self._target(k)
+        if target is not None:
+            e = task_state(x) - target[0]
+            value += 0.5 * float(e @ target[1] @ e)
+        return value
+
+    def running_cost_expansion(self, k: int, x: np.ndarray, u: np.ndarray) -> CostExpansion:
+        r = self.control_weight * self.dt
+        qx = np.zeros(4)
+        Qxx = np.zeros((4, 4))
+        target = self._target(k)
+        if target is not None:
+            e = task_state(x) - target[0]
+            Phi = task_jacobian(x)
+            qx = Phi.T @ target[1] @ e
+            Qxx = Phi.T @ target[1] @ Phi
+        return CostExpansion(
+            value=self.running_cost(k, x, u), qx=qx, qu=r * u, Qxx=Qxx, Pxu=np.zeros((4, 2)), Ruu=r * np.eye(2)
+        )
+
+    def final_cost(self, x: np.ndarray) -> float:
+        e = task_state(x) - self.goal
+        return 0.5 * float(e @ self.W_goal @ e)
+
+    def final_cost_expansion(self, x: np.ndarray) -> CostExpansion:
+        e = task_state(x) - self.goal
+        Phi = task_jacobian(x)
+        return CostExpansion(
+            value=self.final_cost(x), qx=Phi.T @ self.W_goal @ e, qu=np.zeros(0), Qxx=Phi.T @ self.W_goal @ Phi,
+            Pxu=np.zeros((4, 0)), Ruu=np.zeros((0, 0)),
+        )  # fmt: skip
+
+    def gain_norms_at_viapoints(self, L: np.ndarray) -> list[float]:
+        """Frobenius norms of the feedback gains L_k (N, 2, 4) at the via-point knots and the last step."""
+        knots = [*self.via_knots, self.horizon - 1]
+        return [float(np.linalg.norm(L[min(k, self.horizon - 1)])) for k in knots]

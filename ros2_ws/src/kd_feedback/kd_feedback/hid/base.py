@@ -1,0 +1,99 @@
+r"""The protocol shared by every task and constraint of the inverse dynamics.
+
+Every object works on the decision vector x of a ``VariableLayout`` and on the
+``DynamicsState`` of the tick:
+
+- a **task** is the affine residual r(x) = J x − b, minimized in the least-squares
+  sense with a weight w: ``compute_jacobian`` gives J, ``compute_target`` gives b,
+  ``compute_error(state, layout, x)`` evaluates r(x), and ``compute_qp_objective``
+  returns (H, g) of w ||J x − b||² = xᵀ H x + 2 gᵀ x + const, i.e. H = w JᵀJ,
+  g = −w Jᵀ b (the cascade uses ½ xᵀ(2H)x + (2g)ᵀx, the same minimizer);
+- a **constraint** provides ``compute_qp_equalities`` (A, b: A x = b) and/or
+  ``compute_qp_inequalities`` (C, l, u: l <= C x <= u), and ``compute_violation``
+  (largest violation of its rows at x, >= 0).
+
+Tasks carry their references (set by the controller each tick through their own
+``set_reference``) and their gains; they hold preallocated buffers so a tick does
+not allocate large arrays.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from kd_feedback.hid.layout import VariableLayout
+from kd_feedback.hid.state import DynamicsState
+
+_EMPTY2 = np.zeros((0, 0))
+_EMPTY1 = np.zeros(0)
+
+
+class Task(ABC):
+    """A weighted least-squares objective on x (see the module docstring)."""
+
+    name: str = "task"
+
+    def __init__(self, weight: float = 1.0, rank: int = 2) -> None:
+        self.weight = float(weight)
+        self.rank = rank
+
+    @abstractmethod
+    def dimension(self, layout: VariableLayout) -> int:
+        """Number of rows of J in this layout (0: the task is inactive)."""
+
+    @abstractmethod
+    def compute_jacobian(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
+        """(rows, nx) J."""
+
+    @abstractmethod
+    def compute_target(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
+        """(rows,) b."""
+
+    def compute_error(self, state: DynamicsState, layout: VariableLayout, x: np.ndarray) -> np.ndarray:
+        """Residual J x − b at x."""
+        return self.compute_jacobian(state, layout) @ x - self.compute_target(state, layout)
+
+    def compute_qp_objective(
+        self, state: DynamicsState, layout: VariableLayout
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(H, g) with w ||J x − b||² = xᵀ H x + 2 gᵀ x + const."""
+        J = self.compute_jacobian(state, layout)
+        b = self.compute_target(state, layout)
+        return self.weight * (J.T @ J), -self.weight * (J.T @ b)
+
+
+class Constraint(ABC):
+    """Hard rows on x (see the module docstring). Default: no rows of either kind."""
+
+    name: str = "constraint"
+    rank: int = 1
+
+    def num_equalities(self, layout: VariableLayout) -> int:
+        return 0
+
+    def num_inequalities(self, layout: VariableLayout) -> int:
+        return 0
+
+    def compute_qp_equalities(
+        self, state: DynamicsState, layout: VariableLayout
+    ) -> tuple[np.ndarray, np.ndarray]:
+        return _EMPTY2, _EMPTY1
+
+    def compute_qp_inequalities(
+        self, state: DynamicsState, layout: VariableLayout
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return _EMPTY2, _EMPTY1, _EMPTY1
+
+    def compute_violation(self, state: DynamicsState, layout: VariableLayout, x: np.ndarray) -> float:
+        """Largest violation of the rows at x (0 if all hold)."""
+        worst = 0.0
+        if self.num_equalities(layout):
+            A, b = self.compute_qp_equalities(state, layout)
+            worst = max(worst, float(np.max(np.abs(A @ x - b))))
+        if self.num_inequalities(layout):
+            C, lo, hi = self.compute_qp_inequalities(state, layout)
+            Cx = C @ x
+            worst = max(worst, float(np.max(np.maximum(lo - Cx, 0.0))), float(np.max(np.maximum(Cx - hi, 0.0))))
+        return worst

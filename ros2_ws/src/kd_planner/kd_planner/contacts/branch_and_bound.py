@@ -1,0 +1,287 @@
+r"""Branch and bound over Clarabel relaxations (thesis Sec. 3.3.2.3, method of [117]).
+
+Solves a ``MixedIntegerConicProgram`` (convex except for x_i in {0,1}):
+
+* **Bounds.** A node is a box lo <= x_B <= hi on the binaries. Its lower bound
+  is the optimum of the convex relaxation in that box (solved by Clarabel; the
+  smaller of the primal and dual objectives is kept, so a loosely converged
+  relaxation never over-estimates the bound); any relaxation whose binaries
+  are integral (within ``integrality_tolerance``) is an upper bound.
+* **Search.** Best-bound selection from a heap of open nodes, with a
+  depth-first dive after each selection: the child that agrees with the
+  rounded relaxation is solved at once, the other child is pushed on the
+  heap. Dives find incumbents early; best-bound keeps the proof short.
+* **Branching.** On the most fractional binary (min(x, 1 - x) largest; ties go
+  to the earliest contact, whose choice constrains every later one).
+* **Rounding heuristic.** At the root and at the start of every dive, each
+  group (one contact's surfaces) is rounded to its largest value and the
+  convex problem with all binaries fixed is solved; a feasible result is an
+  incumbent. Caller-supplied assignments (e.g. the previous sequential-convex
+  iteration) are tried first the same way.
+* **Warm start.** Clarabel 0.11 has no interior-point warm start of its
+  iterates, so what carries over between nodes is the solver itself: one
+  ``DefaultSolver`` whose right-hand side ``b`` is updated (``solver.update``)
+  per node, keeping the symbolic KKT factorization, the problem equilibration
+  and all allocations of the root.
+* **Termination.** Stop when UB - LB <= max(abs_gap, rel_gap |UB|), or when
+  the node or time limit is hit; the result then carries the best incumbent,
+  the global bound (minimum over open nodes) and the gap, never hangs.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import clarabel
+import numpy as np
+
+from kd_planner.contacts.conic_program import MixedIntegerConicProgram
+
+_SOLVED = {"Solved", "AlmostSolved"}
+_INFEASIBLE = {"PrimalInfeasible", "AlmostPrimalInfeasible"}
+
+
+@dataclass(frozen=True)
+class BranchAndBoundSettings:
+    """Limits and tolerances (gaps in objective units; times in seconds)."""
+
+    absolute_gap: float = 1e-6
+    relative_gap: float = 1e-4
+    node_limit: int = 5000
+    time_limit_sec: float = 60.0
+    integrality_tolerance: float = 1e-5
+    dive: bool = True
+    rounding_heuristic: bool = True
+    solver_tolerance: float = 1e-8
+    solver_max_iter: int = 200
+
+
+@dataclass(frozen=True)
+class BranchAndBoundResult:
+    """Outcome of ``solve_branch_and_bound``.
+
+    Attributes:
+        status: "optimal", "infeasible", "node_limit", "time_limit" or "failed"
+            (no relaxation could be solved).
+        x: (n,) best incumbent, None if no integral solution was found.
+        objective: incumbent objective (inf if none).
+        bound: global lower bound on the optimum.
+        gap: relative gap (objective - bound) / max(1, |objective|) (inf if no incumbent).
+        nodes: nodes whose relaxation was solved (heuristic solves not counted).
+        relaxations: every convex solve, heuristic ones included.
+        solve_sec: wall time.
+        failed_nodes: relaxations Clarabel could not solve (numerical trouble).
+    """
+
+    status: str
+    x: np.ndarray | None
+    objective: float
+    bound: float
+    gap: float
+    nodes: int
+    relaxations: int
+    solve_sec: float
+    failed_nodes: int = 0
+    root_bound: float = float("nan")
+
+
+class _Relaxations:
+    """One Clarabel solver reused for every box on the binaries."""
+
+    def __init__(self, program: MixedIntegerConicProgram, settings: BranchAndBoundSettings) -> None:
+        self.program = program
+        cones = []
+        for kind, dim in program.cones:
+            if kind == "zero":
+                cones.append(clarabel.ZeroConeT(dim))
+            elif kind == "nonneg":
+                cones.append(clarabel.NonnegativeConeT(dim))
+            else:
+                cones.append(clarabel.SecondOrderConeT(dim))
+        s = clarabel.DefaultSettings()
+        s.verbose = False
+        s.presolve_enable = False  # keeps every row, so b can be updated in place
+        s.tol_gap_abs = settings.solver_tolerance
+        s.tol_gap_rel = settings.solver_tolerance
+        s.tol_feas = settings.solver_tolerance
+        s.max_iter = settings.solver_max_iter
+        self.settings = s
+        self.solver = clarabel.DefaultSolver(program.P, program.q, program.A, program.b, cones, s)
+        self.count = 0
+
+    def solve(
+        self, lower: np.ndarray, upper: np.ndarray, time_left: float
+    ) -> tuple[str, np.ndarray | None, float]:
+        """Status ("solved" | "infeasible" | "failed"), x and the lower bound of the box."""
+        self.count += 1
+        self.solver.update(b=self.program.bounds_vector(lower, upper))
+        self.settings.time_limit = max(time_left, 1e-3)
+        sol = self.solver.solve()
+        status = str(sol.status)
+        if status in _SOLVED:
+            x = np.array(sol.x)
+            bound = min(float(sol.obj_val), float(sol.obj_val_dual)) + self.program.c0
+            return "solved", x, bound
+        if status in _INFEASIBLE:
+            return "infeasible", None, np.inf
+        return "failed", None, -np.inf
+
+
+def _round_groups(program: MixedIntegerConicProgram, xb: np.ndarray) -> np.ndarray:
+    """Per group, 1 on the largest binary (0 everywhere for an at-most-one group below 1/2)."""
+    out = np.zeros_like(xb)
+    for positions, exact in program.groups:
+        values = xb[positions]
+        best = int(np.argmax(values))
+        if exact or values[best] >= max(0.5, 1.0 - float(np.sum(values))):
+            out[positions[best]] = 1.0
+    return out
+
+
+def solve_branch_and_bound(
+    program: MixedIntegerConicProgram,
+    settings: BranchAndBoundSettings | None = None,
+    initial_assignments: Sequence[np.ndarray] = (),
+) -> BranchAndBoundResult:
+    """Minimize ``program`` over x_B in {0,1} (see the module docstring for the method)."""
+    settings = settings or BranchAndBoundSettings()
+    t0 = time.perf_counter()
+    nb = program.binaries.size
+    relax = _Relaxations(program, settings)
+    best_x: np.ndarray | None = None
+    best_obj = np.inf
+    failed = 0
+    tol = settings.integrality_tolerance
+
+    def time_left() -> float:
+        return settings.time_limit_sec - (time.perf_counter() - t0)
+
+    def try_assignment(values: np.ndarray) -> None:
+        nonlocal best_x, best_obj
+        values = np.round(values)
+        status, x, _ = relax.solve(values, values, time_left())
+        if status == "solved" and x is not None:
+            x = x.copy()
+            x[program.binaries] = values
+            obj = program.objective(x)
+            if obj < best_obj:
+                best_obj, best_x = obj, x
+
+    def close_enough(bound: float) -> bool:
+        if not np.isfinite(best_obj):
+            return False
+        return best_obj - bound <= max(settings.absolute_gap, settings.relative_gap * abs(best_obj))
+
+    for a in initial_assignments:
+        if a.shape == (nb,) and time_left() > 0:
+            try_assignment(a)
+
+    counter = itertools.count()
+    # heap items: (parent bound, -depth, tie, lower, upper)
+    heap: list[tuple[float, int, int, np.ndarray, np.ndarray]] = []
+    heapq.heappush(heap, (-np.inf, 0, next(counter), np.zeros(nb), np.ones(nb)))
+    nodes = 0
+    pruned_bound = np.inf
+    root_bound = np.nan
+    status = "optimal"
+    dive: tuple[float, int, np.ndarray, np.ndarray] | None = None
+    while heap or dive is not None:
+        if time_left() <= 0.0:
+            status = "time_limit"
+            break
+        if nodes >= settings.node_limit:
+            status = "node_limit"
+            break
+        starting_dive = dive is None
+        if dive is None:
+            parent_bound, neg_depth, _, lower, upper = heapq.heappop(heap)
+            depth = -neg_depth
+        else:
+            parent_bound, depth, lower, upper = dive
+            dive = None
+        if close_enough(parent_bound):
+            pruned_bound = min(pruned_bound, parent_bound)
+            continue
+        nodes += 1
+        node_status, x, bound = relax.solve(lower, upper, time_left())
+        if node_status == "infeasible":
+            continue
+        if node_status == "failed":
+            failed += 1
+            if time_left() <= 0.0:
+                heapq.heappush(heap, (parent_bound, -depth, next(counter), lower, upper))
+                continue
+            free = np.flatnonzero(lower < upper)
+            if free.size == 0:
+                continue
+            j = int(free[0])  # branch blind on the first free binary, keeping the parent's bound
+            for v in (1.0, 0.0):
+                lo, hi = lower.copy(), upper.copy()
+                lo[j] = hi[j] = v
+                heapq.heappush(heap, (parent_bound, -(depth + 1), next(counter), lo, hi))
+            continue
+        assert x is not None
+        bound = max(bound, parent_bound)
+        if nodes == 1:
+            root_bound = bound
+        if close_enough(bound):
+            pruned_bound = min(pruned_bound, bound)
+            continue
+        xb = x[program.binaries]
+        fractionality = np.minimum(np.abs(xb), np.abs(1.0 - xb))
+        fractionality[lower == upper] = 0.0
+        if nb == 0 or float(np.max(fractionality, initial=0.0)) <= tol:
+            rounded = x.copy()
+            rounded[program.binaries] = np.clip(np.round(xb), lower, upper)
+            obj = program.objective(rounded)
+            # The relaxation optimum with integral binaries is optimal for this box.
+            if obj < best_obj:
+                best_obj, best_x = obj, rounded
+            continue
+        if settings.rounding_heuristic and (nodes == 1 or starting_dive):
+            candidate = np.clip(_round_groups(program, xb), lower, upper)
+            try_assignment(candidate)
+            if close_enough(bound):
+                pruned_bound = min(pruned_bound, bound)
+                continue
+        j = int(np.argmax(fractionality))  # first maximum = earliest binary
+        toward = 1.0 if xb[j] >= 0.5 else 0.0
+        children = []
+        for v in (toward, 1.0 - toward):
+            lo, hi = lower.copy(), upper.copy()
+            lo[j] = hi[j] = v
+            children.append((lo, hi))
+        if settings.dive:
+            dive = (bound, depth + 1, children[0][0], children[0][1])
+            heapq.heappush(heap, (bound, -(depth + 1), next(counter), children[1][0], children[1][1]))
+        else:
+            for lo, hi in children:
+                heapq.heappush(heap, (bound, -(depth + 1), next(counter), lo, hi))
+
+    open_bounds = [item[0] for item in heap]
+    if dive is not None:
+        open_bounds.append(dive[0])
+    global_bound = min([best_obj, pruned_bound, *open_bounds])
+    if best_x is None:
+        if status == "optimal":
+            status = "failed" if failed and nodes == failed else "infeasible"
+        gap = np.inf
+    else:
+        gap = (best_obj - global_bound) / max(1.0, abs(best_obj)) if np.isfinite(global_bound) else np.inf
+        gap = max(gap, 0.0)
+    return BranchAndBoundResult(
+        status=status,
+        x=best_x,
+        objective=float(best_obj),
+        bound=float(global_bound),
+        gap=float(gap),
+        nodes=nodes,
+        relaxations=relax.count,
+        solve_sec=time.perf_counter() - t0,
+        failed_nodes=failed,
+        root_bound=float(root_bound),
+    )

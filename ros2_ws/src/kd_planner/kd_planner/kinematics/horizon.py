@@ -1,0 +1,170 @@
+r"""Time-horizon optimization of the whole trajectory, problem (18), as sequential convex QPs.
+
+Starting from a trajectory q^{k-1} (problem (17)'s), each iteration linearizes
+every residual block of ``KinematicProblem`` around q^{k-1} in the steps
+dq = (dq_1, ..., dq_{N-1}) and solves one sparse QP
+
+    min_dq  sum_t sum_b ||rho_b,t + sum_{s in {t-2, t-1, t}} J_b,t,s dq_s||^2 + lambda ||dq||^2   (18a)
+    s.t.    q_min - q_t,j <= dq_t,j <= q_max - q_t,j                                      (18f)
+            -v_max Delta_t <= q_t,j - q_{t-1},j + dq_t,j - dq_{t-1},j <= v_max Delta_t
+
+then sets q^k_t = q^{k-1}_t (+) alpha dq_t with a backtracking alpha in {1, 1/2, 1/4}
+on the true (nonlinear) cost; lambda is raised when no alpha decreases the cost.
+Each residual touches at most three consecutive knots (accelerations), so the
+Hessian J^T J is block-banded with bandwidth 2 knots: it is assembled sparse
+(scipy CSC) and solved by proxsuite's sparse backend, whose cost grows
+linearly in N. Iterations stop when the relative cost decrease falls below
+``horizon_tolerance`` (the sequential convex method of Sec. 4.2.2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import proxsuite
+import scipy.sparse as sp
+
+from kd_planner.kinematics.iterative_ik import project_to_limits
+from kd_planner.kinematics.problem import KinematicProblem, evaluate_trajectory
+from kd_planner.kinematics.tasks import integrate
+
+
+@dataclass(frozen=True)
+class HorizonReport:
+    """Sequential convex iterations of problem (18)."""
+
+    iterations: int
+    cost_initial: float
+    cost_final: float
+    qp_failures: int
+
+
+def build_horizon_qp(
+    problem: KinematicProblem, q: np.ndarray
+) -> tuple[sp.csc_matrix, np.ndarray, sp.csc_matrix, np.ndarray, np.ndarray, float]:
+    """Linearize (18) at q: returns (H, g, C, l, u, cost) for min 1/2 x^T H x + g^T x, l <= C x <= u.
+
+    The variable x stacks dq_1 ... dq_{N-1} (each nv).
+    """
+    s = problem.settings
+    n = problem.num_knots
+    nv = problem.nv
+    nx = (n - 1) * nv
+    rows: list[np.ndarray] = []
+    cols: list[np.ndarray] = []
+    vals: list[np.ndarray] = []
+    residuals: list[np.ndarray] = []
+    offset = 0
+    cost = 0.0
+    for t in range(1, n):
+        v_t = problem.velocity(q[t - 1], q[t], t)
+        kin = problem.evaluator.evaluate(q[t], v_t)
+        for b in problem.blocks(t, q, kin):
+            m = b.residual.shape[0]
+            residuals.append(b.residual)
+            cost += float(b.residual @ b.residual)
+            for knot, J in b.jacobians.items():
+                r_idx, c_idx = np.nonzero(J)
+                rows.append(r_idx + offset)
+                cols.append(c_idx + (knot - 1) * nv)
+                vals.append(J[r_idx, c_idx])
+            offset += m
+    J_all = sp.csc_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(offset, nx)
+    )
+    r_all = np.concatenate(residuals)
+    H = (J_all.T @ J_all + s.damping * sp.identity(nx, format="csc")).tocsc()
+    g = J_all.T @ r_all
+    C, lower, upper = _constraints(problem, q)
+    return H, g, C, lower, upper, cost
+
+
+def _constraints(problem: KinematicProblem, q: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
+    n = problem.num_knots
+    nv = problem.nv
+    nj = nv - 6
+    nx = (n - 1) * nv
+    blocks = []
+    lowers = []
+    uppers = []
+    joint_rows = sp.hstack([sp.csc_matrix((nj, 6)), sp.identity(nj)]).tocsc()
+    # Joint limits (18f).
+    blocks.append(sp.kron(sp.identity(n - 1), joint_rows))
+    for t in range(1, n):
+        lo, hi = problem.joint_bounds(q, t)
+        lowers.append(lo)
+        uppers.append(hi)
+    if problem.settings.enforce_velocity_limits:
+        # Joint speed: dq_t - dq_{t-1} on the joints (the t=1 row only has dq_1).
+        diff = sp.identity(n - 1) - sp.eye(n - 1, k=-1)
+        blocks.append(sp.kron(diff, joint_rows))
+        for t in range(1, n):
+            vlim = problem.velocity_limit(t)
+            dj = q[t, 7:] - q[t - 1, 7:]
+            lowers.append(np.minimum(-vlim - dj, 0.0))
+            uppers.append(np.maximum(vlim - dj, 0.0))
+    C = sp.vstack(blocks).tocsc()
+    assert C.shape[1] == nx
+    return C, np.concatenate(lowers), np.concatenate(uppers)
+
+
+def solve_sparse_qp(
+    H: sp.csc_matrix, g: np.ndarray, C: sp.csc_matrix, lower: np.ndarray, upper: np.ndarray
+) -> tuple[np.ndarray, bool]:
+    """min 1/2 x^T H x + g^T x s.t. lower <= C x <= upper (proxsuite sparse)."""
+    n = H.shape[0]
+    qp = proxsuite.proxqp.sparse.QP(n, 0, C.shape[0])
+    qp.settings.eps_abs = 1e-8
+    qp.settings.eps_rel = 0.0
+    qp.settings.verbose = False
+    qp.settings.max_iter = 2000
+    qp.init(H, g, None, None, C, lower, upper)
+    qp.solve()
+    ok = qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+    return np.array(qp.results.x), bool(ok)
+
+
+def apply_step(problem: KinematicProblem, q: np.ndarray, x: np.ndarray, alpha: float) -> np.ndarray:
+    nv = problem.nv
+    out = q.copy()
+    for t in range(1, problem.num_knots):
+        out[t] = project_to_limits(problem, integrate(problem.robot, q[t], alpha * x[(t - 1) * nv : t * nv]))
+    return out
+
+
+def solve_horizon(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray, HorizonReport]:
+    """Problem (18) from the trajectory q (N, nq); returns the improved q and the report."""
+    s = problem.settings
+    damping_scale = 1.0
+    cost0 = None
+    failures = 0
+    iterations = 0
+    cost = np.inf
+    if problem.num_knots < 2:
+        return q, HorizonReport(0, 0.0, 0.0, 0)
+    for _ in range(s.horizon_max_iterations):
+        H, g, C, lower, upper, cost = build_horizon_qp(problem, q)
+        if cost0 is None:
+            cost0 = cost
+        if damping_scale != 1.0:
+            H = (H + (damping_scale - 1.0) * s.damping * sp.identity(H.shape[0], format="csc")).tocsc()
+        x, ok = solve_sparse_qp(H, g, C, lower, upper)
+        if not ok:
+            failures += 1
+        iterations += 1
+        accepted = False
+        for alpha in (1.0, 0.5, 0.25):
+            candidate = apply_step(problem, q, x, alpha)
+            _, new_cost = evaluate_trajectory(problem, candidate, derivatives=False)
+            if new_cost < cost:
+                accepted = True
+                break
+        if not accepted:
+            damping_scale *= 1e3
+            continue
+        decrease = (cost - new_cost) / max(cost, 1e-12)
+        q, cost = candidate, new_cost
+        if decrease < s.horizon_tolerance:
+            break
+    return q, HorizonReport(iterations, float(cost0 or 0.0), float(cost), failures)
