@@ -185,6 +185,7 @@ def run_demo(
                 summary["error"] = f"execute: {response.message or 'the plan never started'}"
                 raise RuntimeError(summary["error"])
             client.spin_for(0.3)
+            recorder.close()
             stage.end()
         stage("analysing the run and writing the report")
         joint_states = recorder.decoded("/joint_states")

@@ -82,6 +82,7 @@ class Recorder:
     def __init__(self, client: Any, topics: dict[str, Any]) -> None:
         self.client = client
         self.topics: dict[str, RecordedTopic] = {}
+        self._subscriptions: list[Any] = []
         for name, msg_type in topics.items():
             module = msg_type.__module__.split(".")[0]
             type_name = f"{module}/msg/{msg_type.__name__}"
