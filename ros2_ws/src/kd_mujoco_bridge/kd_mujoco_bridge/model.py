@@ -250,7 +250,9 @@ def _add_effectors(spec: mujoco.MjSpec, robot: RobotModel, base: mujoco.MjsBody,
             half_x, half_y = effector.half_size
             half_z = params.sole_thickness / 2.0
             if half_x <= 0.0 or half_y <= 0.0:
-                raise InvalidModel(f"flat effector {effector.name!r}: half_size {effector.half_size} must be > 0")
+                raise InvalidModel(
+                    f"flat effector {effector.name!r}: half_size {effector.half_size} must be > 0"
+                )
             geom.type = mujoco.mjtGeom.mjGEOM_BOX
             geom.size = np.array([half_x, half_y, half_z])
             # bottom face on the sole frame's xy plane, box above it (inside the foot)
@@ -399,7 +401,9 @@ def build_spec(
     base = spec.worldbody.first_body()
     if base is None or base.name != robot.base_frame:
         found = None if base is None else base.name
-        raise InvalidModel(f"robot {robot.name!r}: root link {found!r} is not the base frame {robot.base_frame!r}")
+        raise InvalidModel(
+            f"robot {robot.name!r}: root link {found!r} is not the base frame {robot.base_frame!r}"
+        )
     base.add_freejoint().name = "root_joint"
 
     effector_bodies = set()
