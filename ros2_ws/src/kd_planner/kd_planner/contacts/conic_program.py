@@ -32,6 +32,7 @@ class Affine:
     """
 
     __slots__ = ("const", "rows")
+    __array_ufunc__ = None  # numpy operands defer to Affine's reflected operators
 
     def __init__(self, rows: list[dict[int, float]], const: np.ndarray) -> None:
         self.rows = rows

@@ -91,7 +91,9 @@ class EffectorLimits:
             tuple((np.asarray(c, dtype=float).reshape(2), float(r)) for c, r in self.circles),
         )
         if np.any(self.step_min > self.step_max):
-            raise InvalidMotion(f"step_min={self.step_min.tolist()} must be <= step_max={self.step_max.tolist()}")
+            raise InvalidMotion(
+                f"step_min={self.step_min.tolist()} must be <= step_max={self.step_max.tolist()}"
+            )
         if not self.com_distance > 0.0:
             raise InvalidMotion(f"com_distance={self.com_distance} must be > 0 [m]")
         if not self.max_force > 0.0:
@@ -221,9 +223,12 @@ class ContactWeights:
 
     com_goal: float = 100.0
     com_velocity_goal: float = 10.0
+    angular_momentum_goal: float = 100.0
     com_velocity: float = 0.1
-    angular_momentum: float = 1.0
-    force: float = 0.1
+    com_height: float = 10.0
+    angular_momentum: float = 100.0
+    com_acceleration: float = 1.0
+    force: float = 0.01
     angular_relaxation: float = 0.01
     step_length: float = 1.0
     time: float = 1.0
