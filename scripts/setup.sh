@@ -7,6 +7,9 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 say() { echo "[setup] $*"; }
+# One set-up at a time per checkout (test.sh and demo.sh both call it).
+exec 9>"$ROOT/.setup.lock"
+flock 9
 
 # 1. Debian packages.
 APT_PACKAGES=(libosmesa6 libgl1 libegl1)
