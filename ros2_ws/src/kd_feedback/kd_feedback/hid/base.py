@@ -51,6 +51,10 @@ class Task(ABC):
     def compute_target(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
         """(rows,) b."""
 
+    def weights(self, layout: VariableLayout) -> np.ndarray:
+        """(rows,) per-row weights (default: ``weight`` on every row)."""
+        return np.full(self.dimension(layout), self.weight)
+
     def compute_error(self, state: DynamicsState, layout: VariableLayout, x: np.ndarray) -> np.ndarray:
         """Residual J x − b at x."""
         return self.compute_jacobian(state, layout) @ x - self.compute_target(state, layout)
@@ -61,10 +65,11 @@ class Task(ABC):
         """(H, g) with w ||J x − b||² = xᵀ H x + 2 gᵀ x + const."""
         J = self.compute_jacobian(state, layout)
         b = self.compute_target(state, layout)
-        return self.weight * (J.T @ J), -self.weight * (J.T @ b)
+        Jw = J.T * self.weights(layout)
+        return Jw @ J, -(Jw @ b)
 
 
-class Constraint(ABC):
+class Constraint:
     """Hard rows on x (see the module docstring). Default: no rows of either kind."""
 
     name: str = "constraint"
@@ -95,5 +100,7 @@ class Constraint(ABC):
         if self.num_inequalities(layout):
             C, lo, hi = self.compute_qp_inequalities(state, layout)
             Cx = C @ x
-            worst = max(worst, float(np.max(np.maximum(lo - Cx, 0.0))), float(np.max(np.maximum(Cx - hi, 0.0))))
+            worst = max(
+                worst, float(np.max(np.maximum(lo - Cx, 0.0))), float(np.max(np.maximum(Cx - hi, 0.0)))
+            )
         return worst

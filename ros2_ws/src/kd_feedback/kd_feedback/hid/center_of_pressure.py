@@ -20,6 +20,9 @@ from kd_feedback.hid.base import Constraint
 from kd_feedback.hid.layout import Contact, VariableLayout
 from kd_feedback.hid.state import DynamicsState
 
+# proxsuite treats bounds beyond 1e20 as absent.
+_INF = 1e20
+
 _ROWS_PER_CONTACT = 6
 
 
@@ -44,7 +47,7 @@ class CenterOfPressure(Constraint):
         rows = self.num_inequalities(layout)
         buffers = self._buffers.get(layout.key)
         if buffers is None:
-            buffers = (np.zeros((rows, layout.nx)), np.full(rows, -np.inf), np.zeros(rows))
+            buffers = (np.zeros((rows, layout.nx)), np.full(rows, -_INF), np.zeros(rows))
             self._buffers[layout.key] = buffers
         C, lo, hi = buffers
         r = 0

@@ -20,6 +20,9 @@ from kd_feedback.hid.base import Constraint
 from kd_feedback.hid.layout import Contact, VariableLayout
 from kd_feedback.hid.state import DynamicsState
 
+# proxsuite treats bounds beyond 1e20 as absent.
+_INF = 1e20
+
 
 class FrictionCone(Constraint):
     """m facet rows plus one normal-force row per stance contact."""
@@ -60,7 +63,7 @@ class FrictionCone(Constraint):
             block = slice(i * (m + 1), (i + 1) * (m + 1))
             tangents = self._directions @ R[:, :2].T  # (m, 3)
             C[block.start : block.start + m, f_cols] = tangents - (contact.friction * self._inner) * R[:, 2]
-            lo[block.start : block.start + m] = -np.inf
+            lo[block.start : block.start + m] = -_INF
             hi[block.start : block.start + m] = 0.0
             C[block.stop - 1, f_cols] = R[:, 2]
             lo[block.stop - 1] = contact.min_normal_force

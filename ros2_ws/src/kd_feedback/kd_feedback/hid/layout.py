@@ -88,7 +88,7 @@ class VariableLayout:
         return slice(s.start - self.nv, s.stop - self.nv)
 
     def update(self, state: DynamicsState) -> None:
-        for name, kind in zip(self.stance, self.kinds):
+        for name in self.stance:
             rows = self.force_rows(name)
             dim = rows.stop - rows.start
             self.Jc[rows] = state.jacobian(name)[:dim]

@@ -1,0 +1,628 @@
+r"""One control tick: measured state -> joint torques (thesis Sec. 5.5, Figs. 31-33).
+
+At time t the controller
+
+1. updates the whole-body dynamics at the measured (q, q̇) (one pinocchio pass);
+2. samples the plan at the plan time τ = t − t_start (CoM, momenta, wrenches, effector
+   poses, contact activity, q, q̇, q̈, all interpolated as in ``kd_core.plan``) and
+   low-pass filters the feedforward controls (Sec. 5.5.3: "controls are interpolated
+   and low-pass filtered"): the contact wrenches, the momentum rate and the joint
+   accelerations pass a first-order filter y ← y + α (u − y), α = dt / (dt + 1/(2π f_c));
+   feedback corrections are not filtered (a filter in the loop would only add lag);
+3. applies the gains of ``kd_core.FeedbackGains`` (Fig. 31, 32), with the centroidal
+   error δh = h_measured − h_plan = [δr; δl; δk]:
+   - contact wrenches λ_ref = λ_plan + K_λ δh (λ stacked per plan effector as
+     [f_e; τ_e], world axes, τ about the CoP; moved to the effector frame origin
+     for the HID: τ_origin = τ_cop + (p_cop − p_frame) × f);
+   - momentum rate ḣ_des = ḣ_plan + K_h δh with ḣ_plan = [m g + Σ f_e;
+     Σ (p_cop,e − r) × f_e + τ_e] (the centroidal dynamics (3)-(4) of the plan);
+   - joint acceleration q̈_ref += δq̈, with δτ = K_q δx, δx = [q_plan ⊖ q; q̇ − q̇_plan]
+     (pinocchio.difference(q_plan, q)), converted to accelerations through the
+     joint-space inverse inertia, δq̈ = [M(q)⁻¹ Sᵀ δτ]_joints. Why: Fig. 32 defines K_q
+     as "the torque gain premultiplied by the control transition matrix", i.e. the
+     acceleration the torque correction produces, M⁻¹ Sᵀ; the HID then realizes that
+     acceleration together with the contact constraints instead of adding raw torques
+     that would bypass the hierarchy.
+   Without a gain matrix (empty ``FeedbackGains``) the same references get PD terms:
+   l̇ += −m (K_p,r δr) − K_d,l δl, k̇ += −K_d,k δk, and the joint posture task keeps its
+   own PD on q_plan, q̇_plan;
+4. solves the hierarchical inverse dynamics (``kd_feedback.hid``) with the stance
+   set of the plan at τ (effectors entering stance blend in: their normal force bound
+   ramps from 0 over ``touchdown_blend_sec``; effectors out of stance have no force
+   variable, hence zero commanded force); swing effectors of the plan track their
+   planned poses;
+5. returns the torques and a ``TickReport``.
+
+Balance mode holds the stance and CoM captured when it is entered (at start, at the
+end of a plan, on ``stop``, or after a jump of the measured state, e.g. a simulator
+reset): the same HID with references CoM = captured CoM, momenta = 0, posture =
+captured joints, base orientation = captured, force reference m g shared by the
+stance feet. A QP failure never raises: the command falls back to the last valid
+torques, decaying geometrically, plus joint damping, clipped to the limits, and is
+counted.
+
+The robot is seen through ``RobotInterface`` (read the state, apply torques for one
+control period), so the controller runs the same against a simulator, a mock or ROS.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from kd_core.errors import InvalidPlan, KdError
+from kd_core.plan import FeedbackGains, MotionPlan
+from kd_core.robots import RobotModel
+from kd_feedback.hid import Contact, DynamicsState, HidSettings, HidSolution, HierarchicalInverseDynamics
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+class MeasuredState(NamedTuple):
+    """What the controller reads each tick.
+
+    Attributes:
+        t: time [s] (simulation time).
+        q: (nq,) pinocchio free-flyer configuration (base pose in world, quaternion x,y,z,w).
+        v: (nv,) velocity (base twist in the base frame).
+        contacts: effector name -> in contact (from the simulator / contact sensing), or
+            None when unknown (then the controller estimates it from foot heights).
+    """
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    contacts: dict[str, bool] | None = None
+
+
+class RobotInterface(ABC):
+    """The robot seen by the controller (simulator, mock, ROS)."""
+
+    robot: RobotModel
+
+    @abstractmethod
+    def read_state(self) -> MeasuredState:
+        """The current state."""
+
+    @abstractmethod
+    def apply_torques(self, tau: np.ndarray) -> None:
+        """Apply joint torques tau (n_joints,) [N m] for one control period, then advance."""
+
+
+class SimulatorInterface(RobotInterface):
+    """Adapter of ``kd_mujoco_bridge.Simulator`` (reset/step/state/contact_wrenches)."""
+
+    def __init__(self, simulator, robot: RobotModel, dt: float = 0.001) -> None:  # type: ignore[no-untyped-def]
+        self.simulator = simulator
+        self.robot = robot
+        self.dt = dt
+        self.t = 0.0
+
+    def read_state(self) -> MeasuredState:
+        q, v = self.simulator.state()
+        contacts = None
+        try:
+            wrenches = self.simulator.contact_wrenches()
+            contacts = _contacts_from_wrenches(wrenches)
+        except Exception:  # the simulator may not report contacts; estimate instead
+            contacts = None
+        return MeasuredState(self.t, np.asarray(q), np.asarray(v), contacts)
+
+    def apply_torques(self, tau: np.ndarray) -> None:
+        self.simulator.step(tau)
+        self.t += self.dt
+
+
+def _contacts_from_wrenches(wrenches) -> dict[str, bool] | None:  # type: ignore[no-untyped-def]
+    """Contact flags from a simulator's contact report (dict name -> wrench or flag)."""
+    if isinstance(wrenches, dict):
+        out = {}
+        for name, value in wrenches.items():
+            if isinstance(value, bool):
+                out[name] = value
+            elif hasattr(value, "in_contact"):
+                out[name] = bool(value.in_contact)
+            else:
+                arr = np.asarray(value, dtype=float).reshape(-1)
+                out[name] = bool(arr.size >= 3 and np.linalg.norm(arr[:3]) > 1e-3)
+        return out
+    return None
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Gains and options of the controller (HID weights live in ``hid``).
+
+    Attributes:
+        dt: control period [s].
+        com_kp [1/s²], lmom_kd [1/s], amom_kd [1/s]: PD on the centroidal state used when
+            no K_h gain is given (and in balance).
+        lowpass_cutoff_hz: cutoff of the feedforward filter (Sec. 5.5.3); <= 0 disables it.
+        touchdown_blend_sec: normal-force ramp of an effector entering stance.
+        friction: Coulomb coefficient when the plan's terrain does not give one.
+        contact_height_tolerance: a foot is "in contact" (when the state has no contact
+            flags) if its contact point is within this height of the lowest foot [m].
+        jump_position: a base jump larger than this between ticks [m] re-captures balance.
+        fallback_decay: per failed tick factor on the last valid torques.
+        fallback_damping: joint damping of the safe command [N m s/rad].
+    """
+
+    dt: float = 0.001
+    hid: HidSettings = field(default_factory=HidSettings)
+    com_kp: float = 60.0
+    lmom_kd: float = 15.0
+    amom_kd: float = 10.0
+    lowpass_cutoff_hz: float = 50.0
+    touchdown_blend_sec: float = 0.02
+    friction: float = 0.7
+    contact_height_tolerance: float = 0.02
+    jump_position: float = 0.05
+    fallback_decay: float = 0.95
+    fallback_damping: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not self.dt > 0.0:
+            raise KdError(f"ControllerSettings.dt={self.dt} must be > 0")
+        for name in ("touchdown_blend_sec", "com_kp", "lmom_kd", "amom_kd", "fallback_damping"):
+            if getattr(self, name) < 0.0:
+                raise KdError(f"ControllerSettings.{name}={getattr(self, name)} must be >= 0")
+        if not 0.0 <= self.fallback_decay <= 1.0:
+            raise KdError(f"ControllerSettings.fallback_decay={self.fallback_decay} must be in [0, 1]")
+
+
+@dataclass(frozen=True)
+class TickReport:
+    """What one tick did.
+
+    Attributes:
+        t: state time [s]; mode: "balance" | "execute"; plan_id, plan_time_sec.
+        tau: (n_joints,) command [N m]; success: HID solved (else ``fallback``).
+        status: HID status or the failure in words; qp_time_us: HID solve time.
+        stance: stance effectors used.
+        com_error_m, lmom_error, amom_error: |measured − desired| of r, l, k.
+        momentum_desired, momentum_measured: (6,) [l; k] desired and measured.
+        saturated: torque limits hit or an unreachable reference (HID report).
+    """
+
+    t: float
+    mode: str
+    plan_id: str
+    plan_time_sec: float
+    tau: np.ndarray
+    success: bool
+    fallback: bool
+    status: str
+    qp_time_us: float
+    stance: tuple[str, ...]
+    com_error_m: float
+    lmom_error: float
+    amom_error: float
+    momentum_desired: np.ndarray
+    momentum_measured: np.ndarray
+    saturated: bool
+
+
+def validate_execution(plan: MotionPlan, gains: FeedbackGains | None, robot: RobotModel) -> None:
+    """Raise ``InvalidPlan`` naming the first reason ``plan`` (with ``gains``) cannot run on ``robot``."""
+    if plan.robot != robot.name:
+        raise InvalidPlan(f"plan.robot={plan.robot!r} but this controller runs robot {robot.name!r}")
+    if plan.num_knots < 2:
+        raise InvalidPlan(f"plan has {plan.num_knots} knots; an executable plan needs at least 2")
+    plan.validate()
+    if tuple(plan.joint_names) != tuple(robot.joint_names):
+        raise InvalidPlan(
+            f"plan.joint_names do not match robot {robot.name!r}: expected {list(robot.joint_names)}"
+        )
+    unknown = [e for e in plan.effectors if e not in robot.effector_names]
+    if unknown:
+        raise InvalidPlan(
+            f"plan.effectors {unknown} are not effectors of {robot.name!r}: {robot.effector_names}"
+        )
+    if gains is None or not gains.gains:
+        return
+    if gains.plan_id != plan.plan_id:
+        raise InvalidPlan(f"gains.plan_id={gains.plan_id!r} must equal plan.plan_id={plan.plan_id!r}")
+    gains.validate()
+    if gains.times.shape[0] < 1:
+        raise InvalidPlan("gains.times is empty but gain matrices are given")
+    n_e = len(plan.effectors)
+    expected = {"K_lambda": (6 * n_e, 9), "K_h": (6, 9), "K_q": (robot.num_joints, 2 * robot.nv)}
+    for name, value in gains.gains.items():
+        if name in expected and value.shape[1:] != expected[name]:
+            raise InvalidPlan(
+                f"gains {name} has per-knot shape {value.shape[1:]}, expected {expected[name]} "
+                f"({n_e} effectors, nv={robot.nv})"
+            )
+
+
+def _rotation(quaternion: np.ndarray) -> np.ndarray:
+    x, y, z, w = quaternion
+    return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+
+
+class _PlanData:
+    """Per-plan precomputation: effector velocities/accelerations at the knots, contact frames."""
+
+    def __init__(self, plan: MotionPlan, robot: RobotModel, friction: float) -> None:
+        self.plan = plan
+        times = plan.times
+        positions = plan.effector_positions  # (N, E, 3)
+        if plan.num_knots >= 2:
+            self.velocities = np.gradient(positions, times, axis=0)
+            self.accelerations = np.gradient(self.velocities, times, axis=0)
+        else:
+            self.velocities = np.zeros_like(positions)
+            self.accelerations = np.zeros_like(positions)
+        self.kinds = [robot.effector(e).contact for e in plan.effectors]
+        self.half_sizes = [robot.effector(e).half_size for e in plan.effectors]
+        self.friction = friction
+        self.surfaces = {s.name: s for s in plan.terrain.surfaces} if plan.terrain is not None else {}
+
+    def contact_frame(self, index: int, t: float, orientation: np.ndarray) -> tuple[np.ndarray, float]:
+        """Contact frame rotation (column 2 = normal) and friction of effector ``index`` at t."""
+        name = self.plan.effectors[index]
+        phase = self.plan.contact_plan.active_phase(name, t) if self.plan.contact_plan.phases else None
+        if phase is not None and phase.surface in self.surfaces:
+            surface = self.surfaces[phase.surface]
+            if self.kinds[index] == "flat":
+                return _rotation(orientation), float(surface.friction)
+            return np.asarray(surface.rotation, dtype=float), float(surface.friction)
+        if self.kinds[index] == "flat":
+            return _rotation(orientation), self.friction
+        if phase is not None:
+            return _rotation(phase.orientation), self.friction
+        return np.eye(3), self.friction
+
+
+class Controller:
+    """The 1 kHz controller: plans and gains in, torques out (module docstring).
+
+    Public API:
+        tick(state) -> TickReport
+        execute(plan, gains=None, start_delay_sec=0.0)   (raises InvalidPlan, KdError)
+        stop()                                           back to balance at the next tick
+        mode, plan, counters (ticks, failures, saturations)
+    """
+
+    def __init__(self, robot: RobotModel, settings: ControllerSettings | None = None) -> None:
+        self.robot = robot
+        self.settings = settings or ControllerSettings()
+        self.hid = HierarchicalInverseDynamics(robot, self.settings.hid)
+        self.state = DynamicsState(robot)
+        self.n = robot.num_joints
+        self.mass = robot.mass
+        self.mode = "balance"
+        self.plan: MotionPlan | None = None
+        self.gains: FeedbackGains | None = None
+        self._plan_data: _PlanData | None = None
+        self._pending: tuple[MotionPlan, FeedbackGains | None, float] | None = None
+        self._t_start = 0.0
+        self._balance: dict | None = None
+        self._last_tau = np.zeros(self.n)
+        self._fail_streak = 0
+        self._last_base: np.ndarray | None = None
+        self._last_t = -math.inf
+        self._stance_since: dict[str, float] = {}
+        self._filter: dict[str, np.ndarray] = {}
+        self.ticks = 0
+        self.failures = 0
+        self.saturations = 0
+        self.last_message = ""
+        fc = self.settings.lowpass_cutoff_hz
+        self._alpha = 1.0 if fc <= 0.0 else self.settings.dt / (self.settings.dt + 1.0 / (2.0 * math.pi * fc))
+        self._feet = [e for e in robot.end_effectors if e.role == "foot"]
+
+    # -- commands ------------------------------------------------------------------------------
+
+    def execute(
+        self, plan: MotionPlan, gains: FeedbackGains | None = None, start_delay_sec: float = 0.0
+    ) -> None:
+        """Schedule ``plan`` (validated) to start ``start_delay_sec`` after the next tick.
+
+        Raises:
+            InvalidPlan: the plan or gains are inconsistent (message names the field).
+            KdError: a plan is already executing, or start_delay_sec < 0.
+        """
+        if self.mode == "execute" or self._pending is not None:
+            raise KdError("a plan is already executing; call stop() first")
+        if not (start_delay_sec >= 0.0 and math.isfinite(start_delay_sec)):
+            raise KdError(f"start_delay_sec={start_delay_sec} must be finite and >= 0")
+        validate_execution(plan, gains, self.robot)
+        self._pending = (plan, gains if gains is not None and gains.gains else None, float(start_delay_sec))
+
+    def stop(self) -> None:
+        """Abort any plan; balance around the measured state from the next tick."""
+        self._pending = None
+        if self.mode == "execute":
+            self.last_message = "stopped; balancing"
+        self.mode = "balance"
+        self.plan = None
+        self.gains = None
+        self._balance = None
+
+    @property
+    def executing(self) -> bool:
+        return self.mode == "execute" or self._pending is not None
+
+    # -- tick ----------------------------------------------------------------------------------
+
+    def tick(self, measured: MeasuredState) -> TickReport:
+        """Torques for the measured state (never raises)."""
+        self.ticks += 1
+        try:
+            return self._tick(measured)
+        except Exception as exc:  # a tick must always answer
+            self.failures += 1
+            self.last_message = f"tick failed: {type(exc).__name__}: {exc}"
+            tau = self._safe_command(np.asarray(measured.v)[6:] if len(measured.v) == self.robot.nv else None)
+            zeros = np.zeros(6)
+            return TickReport(
+                float(measured.t), self.mode, self.plan.plan_id if self.plan else "", 0.0, tau, False, True,
+                self.last_message, 0.0, (), 0.0, 0.0, 0.0, zeros, zeros, False,
+            )  # fmt: skip
+
+    def _safe_command(self, joint_velocity: np.ndarray | None) -> np.ndarray:
+        self._fail_streak += 1
+        tau = self._last_tau * (self.settings.fallback_decay**self._fail_streak)
+        if joint_velocity is not None and np.all(np.isfinite(joint_velocity)):
+            tau = tau - self.settings.fallback_damping * joint_velocity
+        return np.clip(tau, -self.robot.tau_max, self.robot.tau_max)
+
+    def _tick(self, measured: MeasuredState) -> TickReport:
+        q = np.asarray(measured.q, dtype=float)
+        v = np.asarray(measured.v, dtype=float)
+        if q.shape != (self.robot.nq,) or v.shape != (self.robot.nv,):
+            raise KdError(
+                f"state has q{q.shape}, v{v.shape}; expected ({self.robot.nq},), ({self.robot.nv},)"
+            )
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise KdError("state holds NaN or inf")
+        t = float(measured.t)
+        if (
+            self._last_base is not None
+            and np.linalg.norm(q[:3] - self._last_base) > self.settings.jump_position
+        ):
+            if self.mode == "balance":
+                self._balance = None  # state jumped (e.g. reset): re-capture
+                self.last_message = "state jump detected; balance re-captured"
+        self._last_base = q[:3].copy()
+        self.state.update(q, v)
+
+        if self._pending is not None:
+            plan, gains, delay = self._pending
+            self._pending = None
+            self.plan, self.gains = plan, gains
+            self._plan_data = _PlanData(plan, self.robot, self.settings.friction)
+            self._t_start = t + delay
+            self._filter = {}
+            self._stance_since = {}
+            self.mode = "execute"
+            self.last_message = f"executing plan {plan.plan_id}"
+
+        plan_time = 0.0
+        if self.mode == "execute" and self.plan is not None:
+            plan_time = t - self._t_start
+            if plan_time > self.plan.times[-1]:
+                self.last_message = f"plan {self.plan.plan_id} finished; balancing"
+                self.stop()
+                self.last_message = f"plan finished at t={t:.3f}; balancing"
+        if self.mode == "execute" and self.plan is not None and plan_time >= self.plan.times[0]:
+            contacts, swing, h_des, h_meas, errors = self._execute_references(plan_time, measured)
+        else:
+            contacts, swing, h_des, h_meas, errors = self._balance_references(measured)
+        solution = self.hid.solve(self.state, contacts, swing)
+        return self._finish(t, plan_time, solution, h_des, h_meas, errors, v)
+
+    def _finish(
+        self,
+        t: float,
+        plan_time: float,
+        solution: HidSolution,
+        h_des: np.ndarray,
+        h_meas: np.ndarray,
+        errors: tuple[float, float, float],
+        v: np.ndarray,
+    ) -> TickReport:
+        if solution.success and np.all(np.isfinite(solution.tau)):
+            tau = np.clip(solution.tau, -self.robot.tau_max, self.robot.tau_max)
+            self._last_tau = tau
+            self._fail_streak = 0
+            fallback = False
+        else:
+            self.failures += 1
+            self.last_message = f"HID failed ({solution.status}); safe command sent"
+            tau = self._safe_command(v[6:])
+            fallback = True
+        if solution.saturated:
+            self.saturations += 1
+        return TickReport(
+            t=t,
+            mode=self.mode,
+            plan_id=self.plan.plan_id if self.plan is not None and self.mode == "execute" else "",
+            plan_time_sec=plan_time if self.mode == "execute" else 0.0,
+            tau=tau,
+            success=solution.success,
+            fallback=fallback,
+            status=solution.status,
+            qp_time_us=solution.solve_time_us,
+            stance=solution.stance,
+            com_error_m=errors[0],
+            lmom_error=errors[1],
+            amom_error=errors[2],
+            momentum_desired=h_des,
+            momentum_measured=h_meas,
+            saturated=solution.saturated,
+        )
+
+    # -- references ----------------------------------------------------------------------------
+
+    def _lowpass(self, key: str, value: np.ndarray) -> np.ndarray:
+        y = self._filter.get(key)
+        if y is None or y.shape != value.shape:
+            y = value.copy()
+            self._filter[key] = y
+        else:
+            y += self._alpha * (value - y)
+        return y
+
+    def _execute_references(self, tau_p: float, measured: MeasuredState):  # type: ignore[no-untyped-def]
+        assert self.plan is not None and self._plan_data is not None
+        plan, data, st, s = self.plan, self._plan_data, self.state, self.settings
+        sample = plan.sample(tau_p)
+        n_e = len(plan.effectors)
+        com, h = st.com, st.h
+        dh = np.concatenate([com - sample.com, h[:3] - sample.lmom, h[3:] - sample.amom])
+        # Feedforward wrenches [f; τ_cop] per plan effector and the plan momentum rate.
+        wrench_plan = np.concatenate([sample.forces, sample.torques], axis=1).reshape(-1)  # (6E,)
+        active = sample.contact_active
+        f_sum = sample.forces[active].sum(axis=0) if np.any(active) else np.zeros(3)
+        k_rate = np.zeros(3)
+        for j in np.flatnonzero(active):
+            e = int(j)
+            k_rate += np.cross(sample.cops[e] - sample.com, sample.forces[e]) + sample.torques[e]
+        hdot_plan = np.concatenate([self.mass * GRAVITY + f_sum, k_rate])
+        wrench_ff = self._lowpass("wrench", wrench_plan)
+        hdot_ff = self._lowpass("hdot", hdot_plan)
+        a_ff = self._lowpass("a", sample.a)
+        gains = self.gains
+        if gains is not None and "K_lambda" in gains.gains:
+            wrench_ref = wrench_ff + gains.at("K_lambda", tau_p) @ dh
+        else:
+            wrench_ref = wrench_ff
+        if gains is not None and "K_h" in gains.gains:
+            hdot_des = hdot_ff + gains.at("K_h", tau_p) @ dh
+        else:
+            hdot_des = hdot_ff + np.concatenate(
+                [-self.mass * s.com_kp * dh[:3] - s.lmom_kd * dh[3:6], -s.amom_kd * dh[6:9]]
+            )
+        correction = None
+        if gains is not None and "K_q" in gains.gains:
+            dx = np.concatenate([pin.difference(self.robot.model, sample.q, st.q), st.v - sample.v])
+            dtau = gains.at("K_q", tau_p) @ dx
+            generalized = np.zeros(self.robot.nv)
+            generalized[6:] = dtau
+            correction = np.linalg.solve(st.M, generalized)[6:]
+        # Stance and swing sets.
+        contacts = []
+        stance_wrench = []
+        swing = []
+        for e in range(n_e):
+            e = int(e)
+            name = plan.effectors[e]
+            kind = data.kinds[e]
+            if active[e]:
+                since = self._stance_since.setdefault(name, tau_p)
+                rotation, mu = data.contact_frame(e, tau_p, sample.effector_orientations[e])
+                blend = 1.0
+                if s.touchdown_blend_sec > 0.0 and since > plan.times[0]:
+                    blend = min(1.0, (tau_p - since) / s.touchdown_blend_sec)
+                f_max = max(blend, 0.05) * 3.0 * self.mass * 9.81
+                contacts.append(Contact(name, kind, rotation, mu, data.half_sizes[e], max_normal_force=f_max))
+                f = wrench_ref[6 * e : 6 * e + 3]
+                if kind == "flat":
+                    offset = sample.cops[e] - st.placement(name).translation
+                    torque = wrench_ref[6 * e + 3 : 6 * e + 6] + np.cross(offset, f)
+                    stance_wrench.append(np.concatenate([f, torque]))
+                else:
+                    stance_wrench.append(f)
+            else:
+                self._stance_since.pop(name, None)
+                swing.append(name)
+                ref = self.hid.swing.references[name]
+                i = min(int(np.searchsorted(plan.times, tau_p, side="right")) - 1, plan.num_knots - 2)
+                i = max(i, 0)
+                dt_k = plan.times[i + 1] - plan.times[i]
+                sfrac = min(max((tau_p - plan.times[i]) / dt_k, 0.0), 1.0)
+                ref.position[:] = sample.effector_positions[e]
+                ref.velocity[:] = (1 - sfrac) * data.velocities[i, e] + sfrac * data.velocities[i + 1, e]
+                ref.acceleration[:] = (1 - sfrac) * data.accelerations[i, e] + sfrac * data.accelerations[
+                    i + 1, e
+                ]
+                ref.rotation = _rotation(sample.effector_orientations[e]) if kind == "flat" else None
+        self.hid.force.set_reference(np.concatenate(stance_wrench) if stance_wrench else np.zeros(0))
+        self.hid.momentum.set_reference(hdot_des)
+        R_plan = _rotation(sample.q[3:7])
+        self.hid.base_orientation.set_reference(R_plan, R_plan @ sample.v[3:6], R_plan @ a_ff[3:6])
+        self.hid.posture.set_reference(sample.q[7:], sample.v[6:], a_ff[6:], correction)
+        h_des = np.concatenate([sample.lmom, sample.amom])
+        errors = (
+            float(np.linalg.norm(dh[:3])),
+            float(np.linalg.norm(dh[3:6])),
+            float(np.linalg.norm(dh[6:9])),
+        )
+        return tuple(contacts), tuple(swing), h_des, h.copy(), errors
+
+    def _estimate_contacts(self, measured: MeasuredState) -> list[str]:
+        if measured.contacts is not None:
+            touching = [e.name for e in self._feet if measured.contacts.get(e.name, False)]
+            if touching:
+                return touching
+        heights = {}
+        for e in self._feet:
+            z = self.state.placement(e.name).translation[2]
+            heights[e.name] = z - e.radius if e.contact == "point" else z
+        lowest = min(heights.values())
+        return [n for n, z in heights.items() if z <= lowest + self.settings.contact_height_tolerance]
+
+    def _capture_balance(self, measured: MeasuredState) -> dict:
+        st = self.state
+        stance = self._estimate_contacts(measured)
+        contacts = []
+        for name in stance:
+            effector = self.robot.effector(name)
+            rotation = st.placement(name).rotation.copy() if effector.contact == "flat" else np.eye(3)
+            contacts.append(
+                Contact(name, effector.contact, rotation, self.settings.friction, effector.half_size)
+            )
+        wrench = []
+        share = self.mass * 9.81 / max(len(contacts), 1)
+        for c in contacts:
+            w = np.zeros(c.dimension)
+            w[:3] = share * c.rotation[:, 2]
+            wrench.append(w)
+        return {
+            "contacts": tuple(contacts),
+            "com": st.com.copy(),
+            "q": st.q[7:].copy(),
+            "rotation": _rotation(st.q[3:7]),
+            "wrench": np.concatenate(wrench) if wrench else np.zeros(0),
+        }
+
+    def _balance_references(self, measured: MeasuredState):  # type: ignore[no-untyped-def]
+        if self._balance is None:
+            self._balance = self._capture_balance(measured)
+            self.hid.posture.set_reference(self._balance["q"], np.zeros(self.n), np.zeros(self.n))
+        b, st, s = self._balance, self.state, self.settings
+        h = st.h
+        dr = st.com - b["com"]
+        if b["contacts"]:
+            hdot_des = np.concatenate([-self.mass * s.com_kp * dr - s.lmom_kd * h[:3], -s.amom_kd * h[3:]])
+        else:  # nothing to push on: free fall is the only feasible linear momentum rate
+            hdot_des = np.concatenate([self.mass * GRAVITY, -s.amom_kd * h[3:]])
+        self.hid.momentum.set_reference(hdot_des)
+        self.hid.force.set_reference(b["wrench"])
+        self.hid.base_orientation.set_reference(b["rotation"], np.zeros(3), np.zeros(3))
+        self.hid.posture.set_reference(b["q"], np.zeros(self.n), np.zeros(self.n))
+        errors = (float(np.linalg.norm(dr)), float(np.linalg.norm(h[:3])), float(np.linalg.norm(h[3:])))
+        return b["contacts"], (), np.zeros(6), h.copy(), errors
+
+
+def run_closed_loop(
+    controller: Controller, interface: RobotInterface, duration_sec: float, on_tick=None
+) -> list[TickReport]:  # type: ignore[no-untyped-def]
+    """Tick ``controller`` against ``interface`` for ``duration_sec``; returns the reports."""
+    reports = []
+    steps = int(round(duration_sec / controller.settings.dt))
+    for _ in range(steps):
+        state = interface.read_state()
+        report = controller.tick(state)
+        interface.apply_torques(report.tau)
+        reports.append(report)
+        if on_tick is not None:
+            on_tick(state, report)
+    return reports

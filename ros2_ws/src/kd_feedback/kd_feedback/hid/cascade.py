@@ -1,0 +1,437 @@
+r"""The strict two-rank cascade of QPs of the hierarchical inverse dynamics (thesis Sec. 5.5.3, Table 1).
+
+Decision variables x = [q̈; λ] (see ``layout``). Hard rows, kept at every level:
+the floating-base rows of the EoM (equality), the friction pyramids, the CoP boxes
+of flat contacts and the torque limits on the recovered torques (inequalities).
+
+Level 1 (rank 1, Table 1: stance effector acceleration task):
+
+    x₁ = argmin  w₁ ||J_c q̈ − b_c||² + ε ||D x||²   s.t. hard rows,
+
+Level 2 (rank 2, Table 1: force, momentum rate, base orientation, joint
+acceleration and swing acceleration tasks, each weighted):
+
+    x₂ = argmin  Σ_i ||W_i^{1/2} (J_i x − b_i)||² + ε ||D x||²
+         s.t. hard rows,  J_c q̈ = J_c q̈₁.
+
+Keeping J_c q̈ = J_c q̈₁ is exact strict priority: the level-1 objective is a strictly
+convex function of J_c q̈, so its optimal set is {x feasible : J_c q̈ = J_c q̈₁}; level 2
+cannot degrade rank 1 by any amount. When level 1 reaches its target (residual below
+``exact_tolerance``, the usual case) the target itself, J_c q̈ = b_c, is used. The
+regularization ε ||D x||² (D = diag(1 on q̈, 1/m on λ)) only selects the minimum-norm
+point among equally good ones; ε defaults to 1e-6.
+
+Fast path: rank 1 is first tried exactly — level 2 with J_c q̈ = b_c. If that QP is
+solved with every row within ``exact_tolerance``, the level-1 optimum is zero and
+this single QP *is* the cascade (the level-1 optimal set is then exactly
+{x feasible : J_c q̈ = b_c}). Only when it fails (a stance acceleration that the
+torque limits and friction cannot produce) are level 1 and level 2 solved in turn;
+then the level-1 optimum is determined up to the O(ε) effect of the regularization.
+Level 1 then also carries the rank-2 objective scaled by ``level1_task_blend`` (1e-3),
+which only breaks ties among rank-1 optima; if proxsuite fails on the (degenerate)
+level-2 feasible set, the level-1 point is returned: rank 1 optimal and every hard
+row satisfied, rank 2 only approximately optimal (reported in ``status``).
+
+Both QPs are dense proxsuite problems created once per contact configuration
+(stance set, contact kinds, swing set) with all matrices preallocated, and warm
+started from the previous tick of the same configuration. Torques are recovered
+from the actuated rows: τ = M_a q̈ + n_a − J_{c,a}ᵀ λ.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import proxsuite
+
+from kd_core.errors import KdError
+from kd_core.robots import RobotModel
+from kd_feedback.hid.base import Constraint, Task
+from kd_feedback.hid.base_orientation import BaseOrientationTask
+from kd_feedback.hid.center_of_pressure import CenterOfPressure
+from kd_feedback.hid.contact_force import ContactForceTask
+from kd_feedback.hid.floating_base import FloatingBaseDynamics, recover_torques
+from kd_feedback.hid.friction_cone import FrictionCone
+from kd_feedback.hid.joint_posture import JointPostureTask
+from kd_feedback.hid.layout import Contact, VariableLayout
+from kd_feedback.hid.momentum_rate import MomentumRateTask
+from kd_feedback.hid.stance_acceleration import StanceAccelerationTask
+from kd_feedback.hid.state import DynamicsState
+from kd_feedback.hid.swing_acceleration import SwingAccelerationTask
+from kd_feedback.hid.torque_limits import TorqueLimits
+
+_SOLVED = proxsuite.proxqp.PROXQP_SOLVED
+
+
+@dataclass(frozen=True)
+class HidSettings:
+    """Weights, gains and solver settings of the inverse dynamics.
+
+    Weights are per row of tasks whose rows are in m/s² (momentum and force rows
+    are divided by the robot mass), so they compare across robots.
+    """
+
+    friction_facets: int = 4
+    friction: float = 0.7
+    torque_limit_scale: float = 1.0
+    stance_velocity_gain: float = 10.0
+    weight_force: float = 1e-2
+    weight_momentum_linear: float = 1.0
+    weight_momentum_angular: float = 0.5
+    weight_base_orientation: float = 0.3
+    weight_posture: float = 0.05
+    weight_swing: float = 1.0
+    base_kp: float = 100.0
+    base_kd: float = 20.0
+    posture_kp: float = 100.0
+    posture_kd: float = 20.0
+    swing_kp: float = 400.0
+    swing_kd: float = 40.0
+    regularization: float = 1e-6
+    eps_abs: float = 1e-9
+    max_iter: int = 2000
+    fast_path_max_iter: int = 200
+    level1_task_blend: float = 1e-3
+    exact_tolerance: float = 1e-7
+    failure_violation: float = 1e-4
+    saturation_tolerance: float = 1e-3
+    infeasible_momentum_residual: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("regularization", "eps_abs", "friction", "torque_limit_scale"):
+            value = getattr(self, name)
+            if not value > 0.0:
+                raise KdError(f"HidSettings.{name}={value} must be > 0")
+        if self.friction_facets < 3:
+            raise KdError(f"HidSettings.friction_facets={self.friction_facets} must be >= 3")
+
+
+@dataclass(frozen=True)
+class HidSolution:
+    """Result of one cascade solve.
+
+    Attributes:
+        success: both levels solved and every hard row holds to ``failure_violation``.
+        status: "solved" or what failed.
+        tau: (n_joints,) joint torques [N m]; qdd: (nv,) accelerations; wrenches: (n_force,)
+            stacked contact wrenches (layout order, world axes, about the frame origins).
+        stance: stance effectors in layout order; swing: swing effectors.
+        stance_residual: ||J_c q̈ + J̇_c q̇ + K_v J_c q̇|| at the solution [m/s²] (rank 1).
+        momentum_residual: ||(A q̈ + Ȧ q̇ − ḣ_des)/m|| [m/s²].
+        violation: largest violation of the hard rows.
+        torque_saturated: some |τ_j| within ``saturation_tolerance`` of its limit.
+        saturated: torque saturated, or rank 1 not met exactly, or the momentum rate
+            reference out of reach (residual above ``infeasible_momentum_residual``).
+        iterations: proxsuite iterations of both levels; solve_time_us: wall time of the
+            whole solve (matrix building + QPs) [µs].
+    """
+
+    success: bool
+    status: str
+    tau: np.ndarray
+    qdd: np.ndarray
+    wrenches: np.ndarray
+    stance: tuple[str, ...]
+    swing: tuple[str, ...]
+    stance_residual: float
+    momentum_residual: float
+    violation: float
+    torque_saturated: bool
+    saturated: bool
+    iterations: int
+    solve_time_us: float
+    levels: int = field(default=2)
+
+
+class _Problem:
+    """Preallocated matrices and proxsuite solvers of one contact configuration."""
+
+    def __init__(self, layout: VariableLayout, n_in: int, settings: HidSettings, mass: float) -> None:
+        self.layout = layout
+        nx = layout.nx
+        self.n_in = n_in
+        self.C = np.zeros((n_in, nx))
+        self.l = np.zeros(n_in)
+        self.u = np.zeros(n_in)
+        self.H = np.zeros((nx, nx))
+        self.g = np.zeros(nx)
+        n_eq2 = 6 + layout.n_force
+        self.A2 = np.zeros((n_eq2, nx))
+        self.b2 = np.zeros(n_eq2)
+        self.reg = np.full(nx, settings.regularization)
+        self.reg[layout.nv :] /= mass**2
+        self.H1 = np.zeros((nx, nx))
+        self.g1 = np.zeros(nx)
+        self.diagonal = np.diag_indices(nx)
+        self.qp1 = self._make(nx, 6, n_in, settings) if layout.n_force else None
+        self.qp2 = self._make(nx, n_eq2, n_in, settings)
+        self.started1 = False
+        self.started2 = False
+        self.healthy1 = True
+        self.healthy2 = True
+
+    @staticmethod
+    def _make(nx: int, n_eq: int, n_in: int, settings: HidSettings):  # type: ignore[no-untyped-def]
+        qp = proxsuite.proxqp.dense.QP(nx, n_eq, n_in)
+        qp.settings.eps_abs = settings.eps_abs
+        qp.settings.eps_rel = 0.0
+        qp.settings.max_iter = settings.max_iter
+        qp.settings.verbose = False
+        qp.settings.compute_timings = False
+        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        return qp
+
+
+class HierarchicalInverseDynamics:
+    """Table 1 of the thesis as a strict cascade of two proxsuite QPs (module docstring).
+
+    Usage per tick: ``state.update(q, v)``; set the task references
+    (``force.set_reference``, ``momentum.set_reference``, ...); then
+    ``solve(state, contacts, swing)``.
+
+    Attributes (the tasks and constraints, for references and inspection):
+        floating_base, friction_cone, center_of_pressure, torque_limits: hard rows.
+        stance_acceleration: the rank-1 task.
+        force, momentum, base_orientation, posture, swing: the rank-2 tasks.
+    """
+
+    def __init__(self, robot: RobotModel, settings: HidSettings | None = None) -> None:
+        self.robot = robot
+        self.settings = settings or HidSettings()
+        s = self.settings
+        self.nv = robot.nv
+        self.mass = robot.mass
+        self.kinds = {e.name: e.contact for e in robot.end_effectors}
+        self.floating_base = FloatingBaseDynamics()
+        self.friction_cone = FrictionCone(s.friction_facets)
+        self.center_of_pressure = CenterOfPressure()
+        self.torque_limits = TorqueLimits(robot.tau_max, s.torque_limit_scale)
+        self.stance_acceleration = StanceAccelerationTask(1.0, s.stance_velocity_gain)
+        self.force = ContactForceTask(robot.mass, s.weight_force)
+        self.momentum = MomentumRateTask(robot.mass, s.weight_momentum_linear, s.weight_momentum_angular)
+        self.base_orientation = BaseOrientationTask(s.weight_base_orientation, s.base_kp, s.base_kd)
+        self.posture = JointPostureTask(robot.num_joints, s.weight_posture, s.posture_kp, s.posture_kd)
+        self.swing = SwingAccelerationTask(self.kinds, s.weight_swing, s.swing_kp, s.swing_kd)
+        self.hard: tuple[Constraint, ...] = (self.friction_cone, self.center_of_pressure, self.torque_limits)
+        self.rank2: tuple[Task, ...] = (
+            self.force,
+            self.momentum,
+            self.base_orientation,
+            self.posture,
+            self.swing,
+        )
+        self._problems: dict[tuple, _Problem] = {}
+
+    # -- configuration -------------------------------------------------------------------------
+
+    def layout_for(self, contacts: tuple[Contact, ...], swing: tuple[str, ...] = ()) -> VariableLayout:
+        """The (cached) layout of a contact configuration."""
+        return self._problem(contacts, swing).layout
+
+    def _problem(self, contacts: tuple[Contact, ...], swing: tuple[str, ...]) -> _Problem:
+        stance = tuple(c.effector for c in contacts)
+        kinds = tuple(c.kind for c in contacts)
+        key = (stance, kinds, tuple(swing))
+        problem = self._problems.get(key)
+        if problem is None:
+            for c in contacts:
+                if c.effector not in self.kinds:
+                    raise KdError(
+                        f"contact {c.effector!r} is not an effector of {self.robot.name!r}; "
+                        f"valid: {sorted(self.kinds)}"
+                    )
+            overlap = set(stance) & set(swing)
+            if overlap or len(set(stance)) != len(stance):
+                raise KdError(f"an effector is listed twice in stance={stance} / swing={swing}")
+            layout = VariableLayout(self.nv, stance, kinds, tuple(swing))
+            n_in = sum(c.num_inequalities(layout) for c in self.hard)
+            problem = _Problem(layout, n_in, self.settings, self.mass)
+            self._problems[key] = problem
+        return problem
+
+    # -- solve ---------------------------------------------------------------------------------
+
+    def build_hard_rows(self, state: DynamicsState, layout: VariableLayout, problem: _Problem) -> None:
+        r = 0
+        for constraint in self.hard:
+            n = constraint.num_inequalities(layout)
+            if n == 0:
+                continue
+            C, lo, hi = constraint.compute_qp_inequalities(state, layout)
+            problem.C[r : r + n] = C
+            problem.l[r : r + n] = lo
+            problem.u[r : r + n] = hi
+            r += n
+
+    def _build_rank2_objective(self, state: DynamicsState, layout: VariableLayout, problem: _Problem) -> None:
+        H, g = problem.H, problem.g
+        H[:] = 0.0
+        g[:] = 0.0
+        for task in self.rank2:
+            if task.dimension(layout) == 0:
+                continue
+            J = task.compute_jacobian(state, layout)
+            b = task.compute_target(state, layout)
+            Jw = J.T * task.weights(layout)
+            H += Jw @ J
+            g -= Jw @ b
+        H[problem.diagonal] += problem.reg
+
+    @staticmethod
+    def _violation(problem: _Problem, A: np.ndarray, b: np.ndarray, x: np.ndarray) -> float:
+        """Largest violation of A x = b and of the hard inequalities at x."""
+        worst = float(np.max(np.abs(A @ x - b)))
+        if problem.n_in:
+            Cx = problem.C @ x
+            worst = max(worst, float(np.max(problem.l - Cx)), float(np.max(Cx - problem.u)))
+        return worst
+
+    def _solve_qp(self, problem: _Problem, level: int, H, g, A, b, guess=None):  # type: ignore[no-untyped-def]
+        """Solve one level; warm start from the previous solve of this level if it succeeded,
+        from ``guess`` (primal) if given, else cold (a failed result must not seed the next)."""
+        qp = problem.qp1 if level == 1 else problem.qp2
+        assert qp is not None
+        C = problem.C if problem.n_in else None
+        lo = problem.l if problem.n_in else None
+        hi = problem.u if problem.n_in else None
+        started = problem.started1 if level == 1 else problem.started2
+        healthy = problem.healthy1 if level == 1 else problem.healthy2
+        if started:
+            qp.update(H, g, A, b, C, lo, hi, update_preconditioner=False)
+        else:
+            qp.init(H, g, A, b, C, lo, hi)
+            if level == 1:
+                problem.started1 = True
+            else:
+                problem.started2 = True
+        guesses = proxsuite.proxqp.InitialGuess
+        if guess is not None:
+            qp.settings.initial_guess = guesses.WARM_START
+            qp.solve(guess, None, None)
+        elif started and not healthy:
+            qp.settings.initial_guess = guesses.EQUALITY_CONSTRAINED_INITIAL_GUESS
+            qp.solve()
+        else:
+            qp.solve()
+        qp.settings.initial_guess = guesses.WARM_START_WITH_PREVIOUS_RESULT
+        ok = qp.results.info.status == _SOLVED
+        if level == 1:
+            problem.healthy1 = ok
+        else:
+            problem.healthy2 = ok
+        return qp.results
+
+    def solve(
+        self, state: DynamicsState, contacts: tuple[Contact, ...], swing: tuple[str, ...] = ()
+    ) -> HidSolution:
+        """Solve the cascade at the current state and task references.
+
+        Never raises on numerical trouble: a failed level yields ``success=False`` with
+        the status, and the caller (the controller) sends a safe command.
+        """
+        start = time.perf_counter()
+        problem = self._problem(contacts, swing)
+        layout = problem.layout
+        s = self.settings
+        layout.update(state)
+        self.friction_cone.set_contacts(contacts)
+        self.center_of_pressure.set_contacts(contacts)
+        A0, b0 = self.floating_base.compute_qp_equalities(state, layout)
+        self.build_hard_rows(state, layout, problem)
+        iterations = 0
+        status = "solved"
+        success = True
+        nv = layout.nv
+
+        A2, b2 = problem.A2, problem.b2
+        A2[:6] = A0
+        b2[:6] = b0
+        stance_target = np.zeros(0)
+        if layout.n_force:
+            stance_target = self.stance_acceleration.compute_target(state, layout)
+            A2[6:, :nv] = layout.Jc
+            A2[6:, nv:] = 0.0
+            b2[6:] = stance_target
+        self._build_rank2_objective(state, layout, problem)
+        levels = 1
+        # Fast path: rank 1 met exactly (its optimum is zero), then one QP is the whole cascade.
+        problem.qp2.settings.max_iter = s.fast_path_max_iter if layout.n_force else s.max_iter
+        res2 = self._solve_qp(problem, 2, problem.H, problem.g, A2, b2)
+        problem.qp2.settings.max_iter = s.max_iter
+        iterations += int(res2.info.iter)
+        exact = res2.info.status == _SOLVED and self._violation(problem, A2, b2, res2.x) <= s.exact_tolerance
+        if layout.n_force and not exact:
+            # Rank 1 not reachable exactly: level 1 (least squares) then level 2 keeping its optimum.
+            levels = 2
+            H, g = problem.H1, problem.g1
+            J1 = self.stance_acceleration.compute_jacobian(state, layout)
+            np.dot(J1.T, J1, out=H)
+            H += s.level1_task_blend * problem.H
+            H[problem.diagonal] += problem.reg
+            np.dot(J1.T, stance_target, out=g)
+            g *= -1.0
+            g += s.level1_task_blend * problem.g
+            res1 = self._solve_qp(problem, 1, H, g, A0, b0)
+            iterations += int(res1.info.iter)
+            if res1.info.status != _SOLVED:
+                success, status = False, f"level 1: {res1.info.status.name}"
+            x1 = res1.x.copy()
+            b2[6:] = layout.Jc @ x1[:nv]
+            res2 = self._solve_qp(problem, 2, problem.H, problem.g, A2, b2, guess=x1)
+            iterations += int(res2.info.iter)
+            if success and (res2.info.status != _SOLVED or self._violation(problem, A2, b2, res2.x) > 1e-6):
+                # proxsuite can fail on the degenerate feasible set of level 2; x1 is then the answer:
+                # rank 1 optimal, hard rows met, rank 2 only as the small blend of level 1.
+                status = "solved (level 2 kept level 1: refinement failed)"
+                x = x1
+            else:
+                x = res2.x.copy()
+        else:
+            x = res2.x.copy()
+            if res2.info.status != _SOLVED:
+                success, status = False, f"level 2: {res2.info.status.name}"
+        tau = recover_torques(state, layout, x)
+
+        # Checks on the returned solution (cheap: a few matrix-vector products).
+        violation = float(np.max(np.abs(A0 @ x - b0)))
+        if problem.n_in:
+            Cx = problem.C @ x
+            violation = max(
+                violation,
+                float(np.max(problem.l - Cx, initial=0.0)),
+                float(np.max(Cx - problem.u, initial=0.0)),
+            )
+        if not np.all(np.isfinite(x)):
+            success, status, violation = False, "non-finite solution", float("inf")
+        elif success and violation > s.failure_violation:
+            success, status = False, f"hard rows violated by {violation:.3g}"
+        stance_residual = float(np.linalg.norm(layout.Jc @ x[:nv] - stance_target)) if layout.n_force else 0.0
+        momentum_residual = float(
+            np.linalg.norm((state.A @ x[:nv] + state.dA_v - self.momentum.reference) / self.mass)
+        )
+        limit = self.torque_limits.tau_max
+        torque_saturated = bool(np.any(np.abs(tau) >= limit * (1.0 - s.saturation_tolerance)))
+        saturated = (
+            torque_saturated
+            or stance_residual > 1e3 * s.exact_tolerance
+            or momentum_residual > s.infeasible_momentum_residual
+        )
+        return HidSolution(
+            success=success,
+            status=status,
+            tau=tau,
+            qdd=x[:nv],
+            wrenches=x[nv:],
+            stance=layout.stance,
+            swing=layout.swing,
+            stance_residual=stance_residual,
+            momentum_residual=momentum_residual,
+            violation=violation,
+            torque_saturated=torque_saturated,
+            saturated=saturated,
+            iterations=iterations,
+            solve_time_us=(time.perf_counter() - start) * 1e6,
+            levels=levels,
+        )
