@@ -162,7 +162,8 @@ class _Section:
         return f"{self.where}.{name}" if self.where else name
 
     def error(self, name: str, message: str) -> InvalidMotion:
-        return InvalidMotion(f"{self.source}: {self.key(name)}: {message}")
+        sep = "" if message.startswith("=") else ": "
+        return InvalidMotion(f"{self.source}: {self.key(name)}{sep}{message}")
 
     def has(self, name: str) -> bool:
         return name in self.data and self.data[name] is not None
@@ -175,7 +176,7 @@ class _Section:
     def section(self, name: str) -> _Section:
         return _Section(self.raw(name, {}), self.key(name), self.source)
 
-    def float(
+    def number(
         self,
         name: str,
         default: float | None = None,
@@ -195,7 +196,7 @@ class _Section:
             raise self.error(name, f"={value!r} must be in {left}{lo:g}, {hi:g}]")
         return value
 
-    def int(self, name: str, default: int | None = None, lo: int = 0, hi: int = 10**9) -> int:
+    def integer(self, name: str, default: int | None = None, lo: int = 0, hi: int = 10**9) -> int:
         value = self.raw(name, default)
         if value is None:
             raise self.error(name, "is required")
@@ -205,13 +206,13 @@ class _Section:
             raise self.error(name, f"={value} must be in [{lo}, {hi}]")
         return int(value)
 
-    def bool(self, name: str, default: bool) -> bool:
+    def flag(self, name: str, default: bool) -> bool:
         value = self.raw(name, default)
         if not isinstance(value, bool):
             raise self.error(name, f"={value!r} must be true or false")
         return value
 
-    def str(self, name: str, default: str | None = None, choices: tuple[str, ...] | None = None) -> str:
+    def string(self, name: str, default: str | None = None, choices: tuple[str, ...] | None = None) -> str:
         value = self.raw(name, default)
         if value is None:
             raise self.error(name, "is required")
@@ -258,8 +259,8 @@ def _parse_terrain(items: Any, source: str) -> Terrain:
     surfaces = []
     for i, item in enumerate(items):
         s = _Section(item, f"terrain[{i}]", source)
-        name = s.str("name", f"surface_{i}")
-        friction = s.float("friction", 0.7, lo=0.0, hi=10.0)
+        name = s.string("name", f"surface_{i}")
+        friction = s.number("friction", 0.7, lo=0.0, hi=10.0)
         if s.has("vertices"):
             vertices = np.asarray(s.raw("vertices"), dtype=float)
             s.finish(["name", "friction", "vertices"])
@@ -269,9 +270,9 @@ def _parse_terrain(items: Any, source: str) -> Terrain:
             assert center is not None and size is not None
             if np.any(size <= 0.0):
                 raise s.error("size", f"={size.tolist()} must be > 0 (lengths along x and y [m])")
-            roll = s.float("roll", 0.0, lo=-1.2, hi=1.2)
-            pitch = s.float("pitch", 0.0, lo=-1.2, hi=1.2)
-            yaw = s.float("yaw", 0.0, lo=-math.pi, hi=math.pi)
+            roll = s.number("roll", 0.0, lo=-1.2, hi=1.2)
+            pitch = s.number("pitch", 0.0, lo=-1.2, hi=1.2)
+            yaw = s.number("yaw", 0.0, lo=-math.pi, hi=math.pi)
             s.finish(["name", "friction", "center", "size", "roll", "pitch", "yaw"])
             hx, hy = size / 2.0
             corners = np.array([[-hx, -hy, 0.0], [hx, -hy, 0.0], [hx, hy, 0.0], [-hx, hy, 0.0]])
@@ -292,13 +293,14 @@ def _parse_initial_state(
     s: _Section, robot: RobotModel
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     model = robot.model
-    postures = [name for name, _ in model.referenceConfigurations]
+    references = {entry.key(): np.array(entry.data(), dtype=float) for entry in model.referenceConfigurations}
+    postures = sorted(references)
     default_posture = next(
-        (name for name, q in model.referenceConfigurations if np.allclose(q, robot.q_reference)),
+        (name for name, q in references.items() if np.allclose(q, robot.q_reference)),
         postures[0] if postures else "",
     )
-    posture = s.str("posture", default_posture, choices=tuple(postures))
-    q0 = np.array(model.referenceConfigurations[posture], dtype=float)
+    posture = s.string("posture", default_posture, choices=tuple(postures))
+    q0 = references[posture].copy()
     joints = s.raw("joints")
     n = robot.num_joints
     if isinstance(joints, dict):
@@ -385,8 +387,8 @@ def _parse_contacts(
         radius = ee.radius if ee.contact == "point" else 0.0
         for i, item in enumerate(items):
             s = _Section(item, f"contacts.{effector}[{i}]", source)
-            t_start = s.float("t_start", lo=0.0)
-            t_end = s.float("t_end", lo=0.0)
+            t_start = s.number("t_start", lo=0.0)
+            t_end = s.number("t_end", lo=0.0)
             if t_end <= t_start:
                 raise s.error("t_end", f"={t_end:g} must be > t_start={t_start:g}")
             if t_end > horizon + 1e-9:
@@ -400,10 +402,12 @@ def _parse_contacts(
                 position = np.array(initial.translation, dtype=float)
                 if offset is not None:
                     position[: offset.shape[0]] += offset
-            surface_name = s.str("surface", "")
+            surface_name = s.string("surface", "")
             if surface_name:
                 if surface_name not in terrain.names():
-                    raise s.error("surface", f"={surface_name!r} is not a terrain surface; valid: {terrain.names()}")
+                    raise s.error(
+                        "surface", f"={surface_name!r} is not a terrain surface; valid: {terrain.names()}"
+                    )
                 surface = terrain.surface(surface_name)
             else:
                 candidates = [
@@ -413,7 +417,9 @@ def _parse_contacts(
                     and np.all(sf.A @ position <= sf.b + _MEMBERSHIP_TOL)
                 ]
                 if not candidates:
-                    raise s.error("surface", f"no terrain surface under position {np.round(position, 4).tolist()}")
+                    raise s.error(
+                        "surface", f"no terrain surface under position {np.round(position, 4).tolist()}"
+                    )
                 surface = candidates[0]
             normal = surface.normal
             if offset is not None and offset.shape[0] == 2:
@@ -430,7 +436,7 @@ def _parse_contacts(
                 raise s.error("orientation", f"={quat.tolist()} must be a unit quaternion (x, y, z, w)")
             s.finish(["t_start", "t_end", "position", "offset", "surface", "orientation"])
             point = position - radius * normal
-            if not surface.contains(point, _MEMBERSHIP_TOL):
+            if not surface.contains(point.tolist(), _MEMBERSHIP_TOL):
                 raise s.error(
                     "position",
                     f"contact point {np.round(point, 4).tolist()} is not on surface {surface.name!r} "
@@ -461,7 +467,7 @@ def _parse_targets(s: _Section, com0: np.ndarray, horizon: float, weights: Dynam
     via_points = []
     for i, item in enumerate(vias):
         v = _Section(item, s.key(f"via_points[{i}]"), s.source)
-        time = v.float("time", lo=0.0, hi=horizon)
+        time = v.number("time", lo=0.0, hi=horizon)
         if v.has("com") and v.has("com_offset"):
             raise v.error("com_offset", "give either 'com' or 'com_offset', not both")
         via_com = v.vector("com", 3)
@@ -471,7 +477,7 @@ def _parse_targets(s: _Section, com0: np.ndarray, horizon: float, weights: Dynam
         via_lmom = v.vector("lmom", 3)
         if via_com is None and via_lmom is None:
             raise v.error("com", "a via point needs 'com', 'com_offset' or 'lmom'")
-        weight = v.float("weight", weights.com_via, lo=0.0)
+        weight = v.number("weight", weights.com_via, lo=0.0)
         v.finish(["time", "com", "com_offset", "lmom", "weight"])
         via_points.append(ViaPoint(time, via_com, via_lmom, weight))
     s.finish(["com", "com_offset", "lmom", "amom", "via_points"])
@@ -483,7 +489,7 @@ def _parse_dynamics(s: _Section, robot: RobotModel, horizon: float) -> DynamicsS
     w = s.section("weights")
     weight_values = {}
     for name in DynamicsWeights.names():
-        weight_values[name] = w.float(name, getattr(d.weights, name), lo=0.0)
+        weight_values[name] = w.number(name, getattr(d.weights, name), lo=0.0)
     w.finish(DynamicsWeights.names())
     limits_raw = s.raw("max_effector_com_distance", {})
     limits: dict[str, float] = {}
@@ -495,15 +501,15 @@ def _parse_dynamics(s: _Section, robot: RobotModel, horizon: float) -> DynamicsS
     for name in limits_raw:
         if name != "default" and name not in robot.effector_names:
             raise lim.error(name, f"unknown effector {name!r}; valid: {['default', *robot.effector_names]}")
-        limits[name] = lim.float(name, lo=0.0, hi=10.0, lo_open=True)
+        limits[name] = lim.number(name, lo=0.0, hi=10.0, lo_open=True)
     externals = []
     items = s.raw("external_forces", [])
     if not isinstance(items, list):
         raise s.error("external_forces", f"={items!r} must be a list")
     for i, item in enumerate(items):
         e = _Section(item, s.key(f"external_forces[{i}]"), s.source)
-        t_start = e.float("t_start", lo=0.0, hi=horizon)
-        t_end = e.float("t_end", lo=0.0, hi=horizon)
+        t_start = e.number("t_start", lo=0.0, hi=horizon)
+        t_end = e.number("t_end", lo=0.0, hi=horizon)
         if t_end <= t_start:
             raise e.error("t_end", f"={t_end:g} must be > t_start={t_start:g}")
         force = e.vector("force", 3, [0.0, 0.0, 0.0])
@@ -511,26 +517,30 @@ def _parse_dynamics(s: _Section, robot: RobotModel, horizon: float) -> DynamicsS
         assert force is not None and torque is not None
         e.finish(["t_start", "t_end", "force", "torque"])
         externals.append(ExternalForce(t_start, t_end, tuple(force.tolist()), tuple(torque.tolist())))  # type: ignore[arg-type]
-    max_iterations = s.int("max_iterations", d.max_iterations, lo=1, hi=1000)
+    max_iterations = s.integer("max_iterations", d.max_iterations, lo=1, hi=1000)
     settings = DynamicsSettings(
-        heuristic=s.str("heuristic", d.heuristic, HEURISTICS),
-        time_optimization=s.bool("time_optimization", d.time_optimization),
-        contact_optimization=s.bool("contact_optimization", d.contact_optimization),
-        friction_cone=s.str("friction_cone", d.friction_cone, FRICTION_CONES),
-        cop_box_scale=s.float("cop_box_scale", d.cop_box_scale, lo=0.0, hi=1.0, lo_open=True),
+        heuristic=s.string("heuristic", d.heuristic, HEURISTICS),
+        time_optimization=s.flag("time_optimization", d.time_optimization),
+        contact_optimization=s.flag("contact_optimization", d.contact_optimization),
+        friction_cone=s.string("friction_cone", d.friction_cone, FRICTION_CONES),
+        cop_box_scale=s.number("cop_box_scale", d.cop_box_scale, lo=0.0, hi=1.0, lo_open=True),
         max_effector_com_distance=limits,
-        max_normal_force=s.float("max_normal_force", d.max_normal_force, lo=0.0, hi=100.0),
+        max_normal_force=s.number("max_normal_force", d.max_normal_force, lo=0.0, hi=100.0),
         weights=DynamicsWeights(**weight_values),
         max_iterations=max_iterations,
-        phase1_iterations=s.int("phase1_iterations", min(d.phase1_iterations, max_iterations), lo=1, hi=max_iterations),
-        tolerance=s.float("tolerance", d.tolerance, lo=0.0, hi=1.0, lo_open=True),
-        time_limit_sec=s.float("time_limit_sec", d.time_limit_sec, lo=0.0, hi=3600.0, lo_open=True),
-        trust_region_sigma0=s.float("trust_region_sigma0", d.trust_region_sigma0, lo=0.0, hi=1e3, lo_open=True),
-        trust_region_decay=s.float("trust_region_decay", d.trust_region_decay, lo=0.0, hi=1.0, lo_open=True),
-        soft_eta_phase1=s.float("soft_eta_phase1", d.soft_eta_phase1, lo=1e4, hi=1e6),
-        soft_eta_phase2=s.float("soft_eta_phase2", d.soft_eta_phase2, lo=1e4, hi=1e6),
-        time_trust_region=s.float("time_trust_region", d.time_trust_region, lo=0.0, hi=10.0, lo_open=True),
-        min_improvement=s.float("min_improvement", d.min_improvement, lo=0.0, hi=1.0),
+        phase1_iterations=s.integer(
+            "phase1_iterations", min(d.phase1_iterations, max_iterations), lo=1, hi=max_iterations
+        ),
+        tolerance=s.number("tolerance", d.tolerance, lo=0.0, hi=1.0, lo_open=True),
+        time_limit_sec=s.number("time_limit_sec", d.time_limit_sec, lo=0.0, hi=3600.0, lo_open=True),
+        trust_region_sigma0=s.number(
+            "trust_region_sigma0", d.trust_region_sigma0, lo=0.0, hi=1e3, lo_open=True
+        ),
+        trust_region_decay=s.number("trust_region_decay", d.trust_region_decay, lo=0.0, hi=1.0, lo_open=True),
+        soft_eta_phase1=s.number("soft_eta_phase1", d.soft_eta_phase1, lo=1e4, hi=1e6),
+        soft_eta_phase2=s.number("soft_eta_phase2", d.soft_eta_phase2, lo=1e4, hi=1e6),
+        time_trust_region=s.number("time_trust_region", d.time_trust_region, lo=0.0, hi=10.0, lo_open=True),
+        min_improvement=s.number("min_improvement", d.min_improvement, lo=0.0, hi=1.0),
         external_forces=tuple(externals),
     )
     s.finish([f.name for f in fields(DynamicsSettings)])
@@ -548,33 +558,33 @@ def parse_motion(text: str, source: str = "<text>") -> MotionSpec:
     except yaml.YAMLError as exc:
         raise InvalidMotion(f"{source}: not valid YAML: {exc}") from exc
     top = _Section(data, "", source)
-    robot_name = top.str("robot", choices=tuple(robot_names()))
+    robot_name = top.string("robot", choices=tuple(robot_names()))
     try:
         robot = load_robot(robot_name)
     except KdError as exc:  # pragma: no cover - names were checked above
         raise InvalidMotion(f"{source}: robot: {exc}") from exc
-    name = top.str("name")
-    description = top.str("description", "")
+    name = top.string("name")
+    description = top.string("description", "")
     k = top.section("knots")
-    count = k.int("count", lo=2, hi=MAX_KNOTS)
+    count = k.integer("count", lo=2, hi=MAX_KNOTS)
     if k.has("dt") and k.has("duration"):
-        dt = k.float("dt", lo=0.0, lo_open=True, hi=1.0)
-        duration = k.float("duration", lo=0.0, lo_open=True)
+        dt = k.number("dt", lo=0.0, lo_open=True, hi=1.0)
+        duration = k.number("duration", lo=0.0, lo_open=True)
         if abs(count * dt - duration) > 1e-9 * max(1.0, duration):
             raise k.error("duration", f"={duration:g} must equal count * dt = {count * dt:g}")
     elif k.has("duration"):
-        duration = k.float("duration", lo=0.0, lo_open=True)
+        duration = k.number("duration", lo=0.0, lo_open=True)
         dt = duration / count
     else:
-        dt = k.float("dt", lo=0.0, lo_open=True, hi=1.0)
+        dt = k.number("dt", lo=0.0, lo_open=True, hi=1.0)
         duration = count * dt
-    dt_min = k.float("dt_min", dt, lo=0.0, lo_open=True)
-    dt_max = k.float("dt_max", dt, lo=0.0, lo_open=True)
+    dt_min = k.number("dt_min", dt, lo=0.0, lo_open=True)
+    dt_max = k.number("dt_max", dt, lo=0.0, lo_open=True)
     if dt_min > dt_max:
         raise k.error("dt_min", f"dt_min={dt_min:g} must be <= dt_max={dt_max:g}")
     if not dt_min <= dt <= dt_max:
         raise k.error("dt", f"={dt:g} must be in [dt_min={dt_min:g}, dt_max={dt_max:g}]")
-    fixed_duration = k.bool("fixed_duration", True)
+    fixed_duration = k.flag("fixed_duration", True)
     k.finish(["count", "dt", "duration", "dt_min", "dt_max", "fixed_duration"])
     q0, v0, com0, lmom0, amom0 = _parse_initial_state(top.section("initial_state"), robot)
     terrain = _parse_terrain(top.raw("terrain"), source)

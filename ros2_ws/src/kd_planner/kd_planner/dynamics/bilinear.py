@@ -69,7 +69,11 @@ class BilinearTerms:
             tail = Affine.variables(aux) + Affine.constant(-np.ones(self.m))
             body = p.scaled(2.0)
             rows = np.concatenate(
-                [head.rows * size, tail.rows * size + size - 1, (body.rows // self.d) * size + 1 + body.rows % self.d]
+                [
+                    head.rows * size,
+                    tail.rows * size + size - 1,
+                    (body.rows // self.d) * size + 1 + body.rows % self.d,
+                ]
             )
             const = np.zeros(self.m * size)
             const[0::size] = head.const
@@ -102,7 +106,9 @@ class BilinearTerms:
         b_val = self.b.evaluate(x_val)
         ta = Affine(self.a.rows // self.d, self.a.cols, self.a.vals * b_val[self.a.rows], np.zeros(self.m))
         tb = Affine(self.b.rows // self.d, self.b.cols, self.b.vals * a_val[self.b.rows], np.zeros(self.m))
-        const = (b_val * self.a.const + a_val * self.b.const - a_val * b_val).reshape(self.m, self.d).sum(axis=1)
+        const = (
+            (b_val * self.a.const + a_val * self.b.const - a_val * b_val).reshape(self.m, self.d).sum(axis=1)
+        )
         return ta + tb + Affine.constant(const)
 
     def exact_product(self, x: np.ndarray) -> np.ndarray:

@@ -24,7 +24,8 @@ class DynamicsWeights:
         com_final, lmom_final, amom_final: final CoM / momentum targets (user rewards of (4a)).
         com_via, lmom_via: default weights of via points without their own weight.
         com_track: running pull of the CoM toward the straight line from com0 to the final target
-            (0 disables it; helps keep the base height during long walks).
+            (0 disables it).
+        com_height: the same pull on the z component only (keeps the CoM height during walks).
         lmom, amom: running regularization of l_hat and k_hat.
         force: running regularization of f_hat; force_rate: of f_hat(t) - f_hat(t-1) while in contact.
         cop: regularization of the CoP offset z [m] from the sole centre; torque: of tau_hat.
@@ -40,6 +41,7 @@ class DynamicsWeights:
     com_via: float = 1.0e3
     lmom_via: float = 1.0e1
     com_track: float = 0.0
+    com_height: float = 0.0
     lmom: float = 1.0e-2
     amom: float = 1.0
     force: float = 1.0e-2
@@ -48,7 +50,7 @@ class DynamicsWeights:
     torque: float = 1.0e1
     time: float = 1.0
     contact_location: float = 1.0e1
-    relaxation: float = 1.0e-3
+    relaxation: float = 1.0e-2
 
     @staticmethod
     def names() -> list[str]:
@@ -104,8 +106,8 @@ class DynamicsSettings:
     phase1_iterations: int = 10
     tolerance: float = 1.0e-4
     time_limit_sec: float = 30.0
-    trust_region_sigma0: float = 0.3
-    trust_region_decay: float = 0.5
+    trust_region_sigma0: float = 0.01
+    trust_region_decay: float = 0.3
     soft_eta_phase1: float = 1.0e4
     soft_eta_phase2: float = 1.0e5
     time_trust_region: float = 0.3

@@ -76,7 +76,9 @@ class Affine:
         new_index[rows] = np.arange(rows.size)
         if np.unique(rows).size != rows.size:
             # Repeated rows: expand through a selection matrix.
-            sel = sp.csr_matrix((np.ones(rows.size), (np.arange(rows.size), rows)), shape=(rows.size, self.size))
+            sel = sp.csr_matrix(
+                (np.ones(rows.size), (np.arange(rows.size), rows)), shape=(rows.size, self.size)
+            )
             m = (sel @ self.matrix(int(self.cols.max(initial=-1)) + 1)).tocoo()
             return Affine(m.row.astype(np.int64), m.col.astype(np.int64), m.data, self.const[rows])
         keep = new_index[self.rows] >= 0
