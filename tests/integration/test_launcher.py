@@ -149,8 +149,14 @@ def test_cli_sigint_clean_stop_no_orphans(tmp_path: Path) -> None:
         if "[launch] ready" in line:
             break
     assert any("[launch] ready" in line for line in lines), "".join(lines)
+    log = ROOT / "out" / "logs" / "parent.log"
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and "child pid" not in (log.read_text() if log.exists() else ""):
+        time.sleep(0.1)
     child_pids = [
-        int(line.split("child pid")[1].split()[0].strip(" ]")) for line in lines if "child pid" in line
+        int(line.split("child pid")[1].split()[0])
+        for line in log.read_text().splitlines()
+        if "child pid" in line
     ]
     node_pids = _node_pids("".join(lines))
     proc.send_signal(signal.SIGINT)
