@@ -1,0 +1,120 @@
+r"""``posture_hold``: a minimal torque publisher answering the bridge (tests, benchmark, bring-up).
+
+Not the kd stack's controller (kd_feedback is): it holds the standing posture
+with the PD + quasi-static feedforward of ``kd_mujoco_bridge.posture_hold``,
+following the graph protocol's tick rule: store the latest /joint_states and
+/base_state, tick when both carry the same stamp (once per stamp), publish
+/joint_torque_cmd with that stamp.
+
+Parameters: ``robot`` (solo12), ``stop_after_sec`` (sim time after which it
+stops answering, to exercise the bridge's stale-command path; < 0 = never),
+``posture`` ("" = the robot's reference posture, else an SRDF posture name).
+
+Run: ``python -m kd_mujoco_bridge.hold_node --ros-args -p robot:=talos``.
+"""
+
+from __future__ import annotations
+
+from array import array
+from typing import Any
+
+import numpy as np
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from kd_core.robots import load_robot
+from kd_msgs.msg import JointTorqueCommand
+from kd_mujoco_bridge.posture_hold import PostureHold
+
+QOS = QoSProfile(
+    reliability=QoSReliabilityPolicy.RELIABLE,
+    history=QoSHistoryPolicy.KEEP_LAST,
+    depth=5,
+    durability=QoSDurabilityPolicy.VOLATILE,
+)
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+class PostureHoldNode(Node):
+    def __init__(self) -> None:
+        super().__init__("posture_hold")
+        self.declare_parameter("robot", "solo12")
+        self.declare_parameter("stop_after_sec", -1.0)
+        self.declare_parameter("posture", "")
+        self.robot = load_robot(self.get_parameter("robot").value)
+        posture = self.get_parameter("posture").value
+        from kd_mujoco_bridge.node import posture_configuration
+
+        self.controller = PostureHold.for_robot(self.robot, posture_configuration(self.robot, posture))
+        self.stop_after_ns = int(float(self.get_parameter("stop_after_sec").value) * 1e9)
+        self.publisher = self.create_publisher(JointTorqueCommand, "/joint_torque_cmd", QOS)
+        self.create_subscription(JointState, "/joint_states", self.on_joints, QOS)
+        self.create_subscription(Odometry, "/base_state", self.on_base, QOS)
+        self.joints: JointState | None = None
+        self.base: Odometry | None = None
+        self.last_tick_ns = -1
+        self.command = JointTorqueCommand()
+        self.command.joint_names = list(self.robot.joint_names)
+        self.q = np.zeros(self.robot.nq)
+        self.v = np.zeros(self.robot.nv)
+
+    def on_joints(self, msg: JointState) -> None:
+        self.joints = msg
+        self.try_tick()
+
+    def on_base(self, msg: Odometry) -> None:
+        self.base = msg
+        self.try_tick()
+
+    def try_tick(self) -> None:
+        if self.joints is None or self.base is None:
+            return
+        stamp = _stamp_ns(self.joints.header.stamp)
+        if stamp != _stamp_ns(self.base.header.stamp) or stamp == self.last_tick_ns:
+            return
+        self.last_tick_ns = stamp
+        if 0 <= self.stop_after_ns < stamp:
+            return
+        p, o = self.base.pose.pose.position, self.base.pose.pose.orientation
+        t = self.base.twist.twist
+        self.q[0:7] = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
+        self.q[7:] = self.joints.position
+        self.v[0:6] = (t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z)
+        self.v[6:] = self.joints.velocity
+        tau = self.controller.compute_torques(self.q, self.v)
+        self.command.header.stamp = self.joints.header.stamp
+        buffer = array("d")
+        buffer.frombytes(np.ascontiguousarray(tau).tobytes())
+        self.command.torques = buffer
+        self.publisher.publish(self.command)
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node: PostureHoldNode | None = None
+    try:
+        node = PostureHoldNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM invalidated the context during a publish: a normal shutdown
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,486 @@
+r"""The ``mujoco_bridge`` ROS 2 node: a ``Simulator`` on the graph.
+
+Run: ``python -m kd_mujoco_bridge.node --ros-args -p robot:=talos -p mode:=lockstep``.
+
+Topics (graph protocol, ARCHITECTURE.md §2), published every step in this
+order, all stamped with the sim time t of the state:
+``/clock``, ``/base_state`` (nav_msgs/Odometry: pose in world, twist in the
+base frame = pinocchio v[0:6]), ``/contact_wrenches`` (world frame, on the
+robot, torque about the effector frame origin), then ``/joint_states``
+(pinocchio joint order; effort = torque applied during the previous step).
+Subscribed: ``/joint_torque_cmd``. ``~/status`` (kd_msgs/BridgeStatus) at
+``status_rate_hz`` of wall time. Services ``~/reset``, ``~/apply_wrench``.
+
+Stepping (one loop in the main thread; subscriptions and services run between
+steps through ``spin_once``, so they never race with ``mj_step``):
+
+* ``lockstep``: publish the state of t, spin until a valid command stamped t
+  arrives or ``lockstep_wait_sec`` of wall time passed, step once with the
+  torque chosen by the safety policy (``kd_mujoco_bridge.safety``). While no
+  node publishes ``/joint_torque_cmd`` at all, the bridge does not wait and
+  paces itself to the wall clock (damping torques), so the graph never
+  deadlocks and an idle bridge does not burn a core.
+* ``realtime``: steps paced by the wall clock (1 / timestep Hz), each with the
+  newest valid command under the same staleness rule.
+
+Sim time is an integer count of nanoseconds that keeps increasing across
+resets (/clock never goes back); ``steps`` in the status counts the steps
+since the last reset.
+
+Parameters: ``robot`` (solo12|talos, read-only), ``mode`` (lockstep|realtime,
+read-only), ``lockstep_wait_sec`` (0.1), ``command_timeout_sec`` (0.02 of sim
+time), ``damping`` (N m s/rad; < 0 = the robot's posture-hold K_d:
+0.05 for solo12, 0.1 tau_max for talos), ``initial_posture`` (an SRDF posture
+name; "" = the robot's reference posture) or ``initial_q`` (nq values; empty =
+use the posture), both placed with the lowest foot on z = 0, ``terrain_file``
+(YAML ``surfaces: [{name, vertices, friction}]``; "" = floor plane only),
+``status_rate_hz`` (10), ``body_collisions`` (false, read-only).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from array import array
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rclpy
+import yaml
+from geometry_msgs.msg import Wrench
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from kd_core import ros_convert
+from kd_core.errors import KdError
+from kd_core.robots import RobotModel, load_robot, robot_names
+from kd_core.terrain import Terrain
+from kd_msgs.msg import BridgeStatus, ContactWrenches, JointTorqueCommand
+from kd_msgs.srv import ApplyWrench, ResetSimulation
+from kd_mujoco_bridge.posture_hold import default_gains
+from kd_mujoco_bridge.safety import CommandGate
+from kd_mujoco_bridge.simulator import Simulator
+
+MODES = ("lockstep", "realtime")
+STATE_QOS = QoSProfile(
+    reliability=QoSReliabilityPolicy.RELIABLE,
+    history=QoSHistoryPolicy.KEEP_LAST,
+    depth=5,
+    durability=QoSDurabilityPolicy.VOLATILE,
+)
+STATUS_QOS = QoSProfile(
+    reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
+)
+_PUBLISHER_CHECK_SEC = 0.1
+
+
+def load_terrain_file(path: str) -> Terrain | None:
+    """A terrain YAML file (``surfaces: [{name, vertices, friction}]``); "" -> None.
+
+    Raises:
+        KdError: missing file, bad YAML or invalid surfaces (the message names them).
+    """
+    if not path:
+        return None
+    file = Path(path)
+    if not file.is_file():
+        raise KdError(f"terrain_file {path!r} does not exist")
+    with open(file) as f:
+        data = yaml.safe_load(f) or {}
+    if not isinstance(data, dict) or not isinstance(data.get("surfaces"), list):
+        raise KdError(f"terrain_file {path!r}: expected a mapping with a 'surfaces' list")
+    return Terrain.from_dicts(data["surfaces"])
+
+
+def posture_configuration(robot: RobotModel, posture: str) -> np.ndarray:
+    """SRDF posture ``posture`` ("" = reference) with the lowest foot contact on z = 0."""
+    if not posture:
+        return robot.standing_configuration()
+    configurations = robot.model.referenceConfigurations
+    if posture not in configurations:
+        raise KdError(
+            f"initial_posture {posture!r} is not an SRDF posture of {robot.name}; valid: {sorted(configurations)}"
+        )
+    q = np.array(configurations[posture])
+    lows = []
+    for effector, placement in robot.effector_placements(q).items():
+        e = robot.effector(effector)
+        if e.role == "foot":
+            lows.append(placement.translation[2] - (e.radius if e.contact == "point" else 0.0))
+    q[2] -= min(lows)
+    return q
+
+
+def _stamp(msg_stamp: Any, time_ns: int) -> None:
+    msg_stamp.sec = time_ns // 1_000_000_000
+    msg_stamp.nanosec = time_ns % 1_000_000_000
+
+
+def _doubles(values: np.ndarray) -> array:
+    out = array("d")
+    out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return out
+
+
+class MujocoBridge(Node):
+    """The bridge node (see the module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("mujoco_bridge", **kwargs)
+        read_only = ParameterDescriptor(read_only=True)
+        self.declare_parameter(
+            "robot", "solo12", ParameterDescriptor(read_only=True, description=f"one of {robot_names()}")
+        )
+        self.declare_parameter(
+            "mode", "lockstep", ParameterDescriptor(read_only=True, description="lockstep | realtime")
+        )
+        self.declare_parameter(
+            "lockstep_wait_sec",
+            0.1,
+            ParameterDescriptor(description="wall time to wait for the answer to a state [s]",
+                                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=60.0)]),
+        )  # fmt: skip
+        self.declare_parameter(
+            "command_timeout_sec",
+            0.02,
+            ParameterDescriptor(description="sim time after which a command is stale [s]",
+                                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0)]),
+        )  # fmt: skip
+        self.declare_parameter(
+            "damping", -1.0, ParameterDescriptor(description="joint damping [N m s/rad]; < 0: robot default")
+        )
+        self.declare_parameter(
+            "initial_posture", "", ParameterDescriptor(description="SRDF posture; '' = reference")
+        )
+        self.declare_parameter(
+            "initial_q", Parameter.Type.DOUBLE_ARRAY, ParameterDescriptor(description="nq values")
+        )
+        self.declare_parameter("terrain_file", "", read_only)
+        self.declare_parameter(
+            "status_rate_hz",
+            10.0,
+            ParameterDescriptor(floating_point_range=[FloatingPointRange(from_value=0.1, to_value=100.0)]),
+        )
+        self.declare_parameter("body_collisions", False, read_only)
+
+        robot_name = self.get_parameter("robot").value
+        mode = self.get_parameter("mode").value
+        if mode not in MODES:
+            raise KdError(f"mode {mode!r} must be one of {list(MODES)}")
+        self.robot = load_robot(robot_name)  # UnknownRobot names the valid robots
+        self.mode = mode
+        terrain = load_terrain_file(self.get_parameter("terrain_file").value)
+        self.simulator = Simulator(
+            self.robot, terrain, 1e-3, body_collisions=bool(self.get_parameter("body_collisions").value)
+        )
+        self.q_initial = self._initial_configuration()
+        self.simulator.reset(self.q_initial)
+        self.dt_ns = int(round(self.simulator.timestep * 1e9))
+
+        self.gate = CommandGate(
+            self.robot.joint_names, self.robot.tau_max, self._damping(), self._timeout_ns()
+        )
+        self.lockstep_wait_sec = float(self.get_parameter("lockstep_wait_sec").value)
+        self.status_period_sec = 1.0 / float(self.get_parameter("status_rate_hz").value)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self.time_ns = 0
+        self.steps = 0
+        self.state_changed = False
+        self.last_message = ""
+
+        self.clock_pub = self.create_publisher(Clock, "/clock", STATE_QOS)
+        self.base_pub = self.create_publisher(Odometry, "/base_state", STATE_QOS)
+        self.contact_pub = self.create_publisher(ContactWrenches, "/contact_wrenches", STATE_QOS)
+        self.joint_pub = self.create_publisher(JointState, "/joint_states", STATE_QOS)
+        self.status_pub = self.create_publisher(BridgeStatus, "~/status", STATUS_QOS)
+        self.command_sub = self.create_subscription(
+            JointTorqueCommand, "/joint_torque_cmd", self._on_command, STATE_QOS
+        )
+        self.create_service(ResetSimulation, "~/reset", self._on_reset)
+        self.create_service(ApplyWrench, "~/apply_wrench", self._on_apply_wrench)
+
+        self._clock_msg = Clock()
+        self._base_msg = Odometry()
+        self._base_msg.header.frame_id = "world"
+        self._base_msg.child_frame_id = self.robot.base_frame
+        self._joint_msg = JointState()
+        self._joint_msg.name = list(self.robot.joint_names)
+        self._contact_msg = ContactWrenches()
+        self._contact_msg.header.frame_id = "world"
+        self._contact_msg.effectors = list(self.robot.effector_names)
+        self._status_wall = time.monotonic()
+        self._status_sim_ns = 0
+        self.get_logger().info(
+            f"mujoco_bridge: robot={robot_name} mode={mode} terrain="
+            f"{'floor plane' if terrain is None else terrain.names()} nq={self.robot.nq}"
+        )
+
+    # ---------------------------------------------------------------- parameters
+    def _damping(self) -> np.ndarray:
+        value = float(self.get_parameter("damping").value)
+        if value < 0.0:
+            return default_gains(self.robot)[1]
+        return np.full(self.robot.num_joints, value)
+
+    def _timeout_ns(self) -> int:
+        return int(round(float(self.get_parameter("command_timeout_sec").value) * 1e9))
+
+    def _initial_configuration(self) -> np.ndarray:
+        try:
+            q = np.array(self.get_parameter("initial_q").value, dtype=float)
+        except Exception:  # not set: uninitialized DOUBLE_ARRAY
+            q = np.zeros(0)
+        if q.size == 0:
+            return posture_configuration(self.robot, self.get_parameter("initial_posture").value)
+        from kd_mujoco_bridge.state import validate_state
+
+        return validate_state(q, None, self.robot.nq, self.robot.nv)[0]
+
+    def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
+        for p in parameters:
+            if p.name in ("lockstep_wait_sec", "command_timeout_sec", "status_rate_hz"):
+                value = p.value
+                if not isinstance(value, float) or not math.isfinite(value) or value < 0.0:
+                    return SetParametersResult(
+                        successful=False, reason=f"{p.name}={value!r} must be a finite float >= 0"
+                    )
+                if p.name == "status_rate_hz" and not 0.1 <= value <= 100.0:
+                    return SetParametersResult(
+                        successful=False, reason=f"status_rate_hz={value} must be in [0.1, 100]"
+                    )
+            elif p.name == "damping":
+                if not isinstance(p.value, float) or not math.isfinite(p.value):
+                    return SetParametersResult(
+                        successful=False, reason=f"damping={p.value!r} must be a finite float"
+                    )
+            elif p.name == "initial_posture":
+                configurations = self.robot.model.referenceConfigurations
+                if p.value and p.value not in configurations:
+                    return SetParametersResult(
+                        successful=False,
+                        reason=f"initial_posture {p.value!r} unknown; valid: {sorted(configurations)}",
+                    )
+        for p in parameters:
+            if p.name == "lockstep_wait_sec":
+                self.lockstep_wait_sec = float(p.value)
+            elif p.name == "command_timeout_sec":
+                self.gate.timeout_ns = int(round(float(p.value) * 1e9))
+            elif p.name == "status_rate_hz":
+                self.status_period_sec = 1.0 / float(p.value)
+            elif p.name == "damping":
+                value = float(p.value)
+                self.gate.damping = (
+                    default_gains(self.robot)[1] if value < 0.0 else np.full(self.robot.num_joints, value)
+                )
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_command(self, msg: JointTorqueCommand) -> None:
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        torques = (
+            np.frombuffer(msg.torques, dtype=np.float64) if isinstance(msg.torques, array) else msg.torques
+        )
+        problem = self.gate.submit(stamp_ns, list(msg.joint_names), np.asarray(torques, dtype=float))
+        if problem is not None:
+            self.last_message = f"rejected command at t={stamp_ns * 1e-9:.3f} s: {problem}"
+            self.get_logger().warn(self.last_message, throttle_duration_sec=1.0)
+
+    def _on_reset(
+        self, request: ResetSimulation.Request, response: ResetSimulation.Response
+    ) -> ResetSimulation.Response:
+        try:
+            if request.robot and request.robot != self.robot.name:
+                raise KdError(
+                    f"robot {request.robot!r} does not match the bridge's robot {self.robot.name!r} ('' keeps it)"
+                )
+            terrain = ros_convert.terrain_from_msg(request.terrain) if request.set_terrain else None
+            q = np.asarray(request.q, dtype=float) if len(request.q) else None
+            v = np.asarray(request.v, dtype=float) if len(request.v) else None
+            if q is None:
+                q = self.q_initial
+            self.simulator.reset(q, v, terrain)
+            self.gate.clear()
+            self.steps = 0
+            self.state_changed = True
+            response.success = True
+            response.message = f"reset at t={self.time_ns * 1e-9:.3f} s" + (
+                f" with terrain {terrain.names()}" if terrain is not None else ""
+            )
+        except KdError as exc:
+            response.success = False
+            response.message = f"reset rejected: {exc}"
+        except Exception as exc:  # never let a request kill the node
+            response.success = False
+            response.message = f"reset failed: {type(exc).__name__}: {exc}"
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_apply_wrench(
+        self, request: ApplyWrench.Request, response: ApplyWrench.Response
+    ) -> ApplyWrench.Response:
+        try:
+            force = np.array([request.wrench.force.x, request.wrench.force.y, request.wrench.force.z])
+            torque = np.array([request.wrench.torque.x, request.wrench.torque.y, request.wrench.torque.z])
+            self.simulator.apply_external_wrench(request.body, force, torque, float(request.duration_sec))
+            response.success = True
+            response.message = (
+                f"wrench on {request.body or self.robot.base_frame!r} for {request.duration_sec} s "
+                f"from t={self.time_ns * 1e-9:.3f} s"
+            )
+        except KdError as exc:
+            response.success = False
+            response.message = f"apply_wrench rejected: {exc}"
+        except Exception as exc:
+            response.success = False
+            response.message = f"apply_wrench failed: {type(exc).__name__}: {exc}"
+        return response
+
+    # ------------------------------------------------------------------ publishing
+    def publish_state(self) -> None:
+        q, v = self.simulator.state()
+        t = self.time_ns
+        self._clock_msg.clock.sec = t // 1_000_000_000
+        self._clock_msg.clock.nanosec = t % 1_000_000_000
+        self.clock_pub.publish(self._clock_msg)
+
+        base = self._base_msg
+        _stamp(base.header.stamp, t)
+        pose = base.pose.pose
+        pose.position.x, pose.position.y, pose.position.z = float(q[0]), float(q[1]), float(q[2])
+        o = pose.orientation
+        o.x, o.y, o.z, o.w = float(q[3]), float(q[4]), float(q[5]), float(q[6])
+        twist = base.twist.twist
+        twist.linear.x, twist.linear.y, twist.linear.z = float(v[0]), float(v[1]), float(v[2])
+        twist.angular.x, twist.angular.y, twist.angular.z = float(v[3]), float(v[4]), float(v[5])
+        self.base_pub.publish(base)
+
+        contacts = self._contact_msg
+        _stamp(contacts.header.stamp, t)
+        wrenches, flags = [], []
+        measured = self.simulator.contact_wrenches()
+        for name in contacts.effectors:
+            w = measured[name]
+            msg = Wrench()
+            msg.force.x, msg.force.y, msg.force.z = (float(x) for x in w.force)
+            msg.torque.x, msg.torque.y, msg.torque.z = (float(x) for x in w.torque)
+            wrenches.append(msg)
+            flags.append(bool(w.in_contact))
+        contacts.wrenches = wrenches
+        contacts.in_contact = flags
+        self.contact_pub.publish(contacts)
+
+        joints = self._joint_msg
+        _stamp(joints.header.stamp, t)
+        joints.position = _doubles(q[7:])
+        joints.velocity = _doubles(v[6:])
+        joints.effort = _doubles(self.simulator.last_torque)
+        self.joint_pub.publish(joints)
+
+    def publish_status(self, now: float) -> None:
+        wall = now - self._status_wall
+        sim = (self.time_ns - self._status_sim_ns) * 1e-9
+        c = self.gate.counters
+        msg = BridgeStatus()
+        _stamp(msg.header.stamp, self.time_ns)
+        msg.robot = self.robot.name
+        msg.mode = self.mode
+        msg.steps = self.steps
+        msg.sim_time_sec = self.time_ns * 1e-9
+        msg.real_time_factor = sim / wall if wall > 0.0 else 0.0
+        msg.commands_applied = c.commands_applied
+        msg.late_commands = c.late_commands
+        msg.wrong_length_commands = c.wrong_length_commands
+        msg.non_finite_commands = c.non_finite_commands
+        msg.clamped_commands = c.clamped_commands
+        if not self.gate.received_any:
+            msg.message = "no valid command received since the last reset: joint damping applied"
+        else:
+            msg.message = self.last_message
+        self.status_pub.publish(msg)
+        self._status_wall = now
+        self._status_sim_ns = self.time_ns
+
+    # ------------------------------------------------------------------ stepping
+    def step_once(self) -> None:
+        _, v = self.simulator.state()
+        selection = self.gate.select(self.time_ns, v[6:])
+        self.simulator.step(selection.torque)
+        self.time_ns += self.dt_ns
+        self.steps += 1
+
+    def run(self, executor: SingleThreadedExecutor) -> None:
+        """The stepping loop (see the module docstring); returns when rclpy shuts down."""
+        context = self.context
+        next_publisher_check = 0.0
+        has_controller = False
+        pace_origin_wall = time.monotonic()
+        pace_origin_ns = self.time_ns
+        next_status = time.monotonic() + self.status_period_sec
+        while context.ok():
+            now = time.monotonic()
+            if now >= next_publisher_check:
+                controller_now = self.command_sub.get_publisher_count() > 0
+                if controller_now != has_controller:
+                    pace_origin_wall, pace_origin_ns = now, self.time_ns
+                has_controller = controller_now
+                next_publisher_check = now + _PUBLISHER_CHECK_SEC
+            self.state_changed = False
+            self.publish_state()
+            paced = self.mode == "realtime" or not has_controller
+            if paced:
+                target = pace_origin_wall + (self.time_ns + self.dt_ns - pace_origin_ns) * 1e-9
+                while context.ok() and not self.state_changed:
+                    remaining = target - time.monotonic()
+                    if remaining <= 0.0:
+                        break
+                    executor.spin_once(timeout_sec=remaining)
+                if time.monotonic() - target > 0.1:  # fell far behind: do not try to catch up
+                    pace_origin_wall, pace_origin_ns = time.monotonic(), self.time_ns
+            else:
+                deadline = time.monotonic() + self.lockstep_wait_sec
+                while context.ok() and not self.state_changed and self.gate.latest_stamp_ns != self.time_ns:
+                    remaining = deadline - time.monotonic()
+                    if remaining <= 0.0:
+                        break
+                    executor.spin_once(timeout_sec=remaining)
+            if now >= next_status:
+                self.publish_status(time.monotonic())
+                next_status = now + self.status_period_sec
+            if self.state_changed or not context.ok():
+                continue  # a reset happened while waiting: publish the new state first
+            self.step_once()
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node: MujocoBridge | None = None
+    try:
+        node = MujocoBridge()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        node.run(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except KdError as exc:  # bad parameters: say which, exit with status 2
+        print(f"mujoco_bridge: cannot start: {exc}", flush=True)
+        raise SystemExit(2) from None
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM invalidated the context during a publish: a normal shutdown
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,291 @@
+"""The real mujoco_bridge node over real DDS (loopback), answered by a separate posture-hold process.
+
+Lockstep mode throughout: the bridge publishes the state of t, the
+``posture_hold`` node (kd_mujoco_bridge.hold_node, another process) answers
+with a torque command stamped t, the bridge steps.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("kd_msgs.msg")
+
+from geometry_msgs.msg import Point, Vector3
+from kdtools.launcher import Graph, NodeSpec
+from kdtools.ros_helpers import Client
+from nav_msgs.msg import Odometry
+from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from kd_core.robots import load_robot
+from kd_msgs.msg import BridgeStatus, ContactWrenches, JointTorqueCommand, Surface, Terrain
+from kd_msgs.srv import ApplyWrench, ResetSimulation
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
+GRAVITY = 9.81
+SAMPLE_QOS = QoSProfile(depth=50, reliability=QoSReliabilityPolicy.BEST_EFFORT)  # never throttles the bridge
+
+
+def bridge_graph(robot: str, **bridge_parameters: Any) -> Graph:
+    bridge = NodeSpec(
+        name="mujoco_bridge",
+        module="kd_mujoco_bridge.node",
+        parameters={"robot": robot, "mode": "lockstep", **bridge_parameters},
+        wait_services=["/mujoco_bridge/reset", "/mujoco_bridge/apply_wrench"],
+        wait_topics=["/joint_states", "/mujoco_bridge/status"],
+    )
+    hold = NodeSpec(
+        name="posture_hold",
+        module="kd_mujoco_bridge.hold_node",
+        parameters={"robot": robot},
+        wait_topics=["/joint_torque_cmd"],
+    )
+    return Graph([bridge, hold], timeout_sec=90.0)
+
+
+def stamp_sec(msg: Any) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+class Samples:
+    """Latest-first buffers of the bridge's topics, filled while the client spins."""
+
+    def __init__(self, client: Client) -> None:
+        self.base: list[Odometry] = []
+        self.contacts: list[ContactWrenches] = []
+        self.status: list[BridgeStatus] = []
+        node = client.node
+        node.create_subscription(Odometry, "/base_state", self.base.append, SAMPLE_QOS)
+        node.create_subscription(ContactWrenches, "/contact_wrenches", self.contacts.append, SAMPLE_QOS)
+        node.create_subscription(BridgeStatus, "/mujoco_bridge/status", self.status.append, 10)
+
+    def sim_time(self) -> float:
+        return self.status[-1].sim_time_sec if self.status else -1.0
+
+
+def reset(client: Client, **fields: Any) -> Any:
+    request = ResetSimulation.Request()
+    for key, value in fields.items():
+        setattr(request, key, value)
+    return client.call("/mujoco_bridge/reset", ResetSimulation, request, timeout_sec=30.0)
+
+
+def wait_sim_time(client: Client, samples: Samples, t: float, timeout_sec: float) -> None:
+    assert client.spin_until(lambda: samples.sim_time() >= t, timeout_sec), (
+        f"sim time {samples.sim_time():.3f} s did not reach {t:.3f} s within {timeout_sec} s of wall time"
+    )
+
+
+@pytest.fixture(scope="module")
+def solo() -> Any:
+    with bridge_graph("solo12") as graph, Client(graph.domain_id, "bridge_test") as client:
+        samples = Samples(client)
+        assert client.spin_until(lambda: bool(samples.status), 10.0)
+        yield graph, client, samples
+
+
+@pytest.mark.parametrize("robot_name", ["solo12", "talos"])
+def test_standing_five_seconds_in_lockstep(robot_name: str) -> None:
+    """PD posture hold: base height within 1 cm of nominal for 5 s; contact forces sum to m g within 2 %."""
+    robot = load_robot(robot_name)
+    q0 = robot.standing_configuration()
+    with bridge_graph(robot_name) as graph, Client(graph.domain_id, "bridge_test") as client:
+        samples = Samples(client)
+        response = reset(client, q=q0.tolist())
+        assert response.success, response.message
+        client.spin_for(0.2)
+        samples.base.clear()
+        samples.status.clear()
+        assert client.spin_until(lambda: bool(samples.status), 10.0)
+        t0 = samples.status[-1].sim_time_sec
+        wait_sim_time(client, samples, t0 + 5.0, timeout_sec=240.0)
+        assert graph.alive()
+        window = [m for m in samples.base if t0 <= stamp_sec(m) <= t0 + 5.0]
+        assert len(window) > 100
+        heights = np.array([m.pose.pose.position.z for m in window])
+        assert np.max(np.abs(heights - q0[2])) < 0.01, (
+            f"base height range {heights.min():.4f}..{heights.max():.4f}"
+        )
+        assert stamp_sec(window[-1]) - stamp_sec(window[0]) > 4.5
+        last = [m for m in samples.contacts if stamp_sec(m) >= t0 + 4.5]
+        assert last
+        totals = np.array(
+            [[sum(w.force.z for w in m.wrenches), sum(w.force.x for w in m.wrenches)] for m in last]
+        )
+        weight = robot.mass * GRAVITY
+        assert abs(float(np.mean(totals[:, 0])) - weight) < 0.02 * weight
+        assert abs(float(np.mean(totals[:, 1]))) < 0.02 * weight
+        status = samples.status[-1]
+        assert status.commands_applied > 4000 and status.late_commands < 0.01 * status.steps
+        assert status.non_finite_commands == 0 and status.wrong_length_commands == 0
+
+
+def test_bad_commands_are_rejected_counted_and_survived(solo: Any) -> None:
+    graph, client, samples = solo
+    robot = load_robot("solo12")
+    assert reset(client).success
+    publisher = client.node.create_publisher(JointTorqueCommand, "/joint_torque_cmd", 10)
+    client.spin_for(0.5)
+    before = samples.status[-1]
+    sent = {"wrong_length": 0, "non_finite": 0}
+    for k in range(20):
+        msg = JointTorqueCommand()
+        msg.joint_names = list(robot.joint_names)
+        if k % 2:
+            msg.torques = [2.0] * (robot.num_joints - 1)
+            sent["wrong_length"] += 1
+        else:
+            torques = [2.0] * robot.num_joints
+            torques[k % robot.num_joints] = math.nan if k % 4 else math.inf
+            msg.torques = torques
+            sent["non_finite"] += 1
+        publisher.publish(msg)
+        client.spin_for(0.02)
+    renamed = JointTorqueCommand(
+        joint_names=list(reversed(robot.joint_names)), torques=[0.0] * robot.num_joints
+    )
+    publisher.publish(renamed)
+    t = samples.sim_time()
+    wait_sim_time(client, samples, t + 0.5, timeout_sec=30.0)
+    after = samples.status[-1]
+    assert after.wrong_length_commands - before.wrong_length_commands == sent["wrong_length"] + 1
+    assert after.non_finite_commands - before.non_finite_commands == sent["non_finite"]
+    assert graph.alive()
+    latest = samples.base[-1]
+    assert abs(latest.pose.pose.position.z - robot.standing_configuration()[2]) < 0.01  # never applied
+    client.node.destroy_publisher(publisher)
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        ({"q": [0.0] * 5}, "q has 5 entries, expected nq=19"),
+        ({"v": [0.0] * 3}, "v has 3 entries, expected nv=18"),
+        ({"q_nan": 10}, "q is not finite at indices [10]"),
+        ({"quaternion": [0.0, 0.0, 0.6, 0.6]}, "quaternion"),
+        ({"robot": "talos"}, "does not match"),
+        ({"terrain": "collinear"}, "collinear"),
+    ],
+)
+def test_bad_reset_requests_answer_success_false(solo: Any, change: dict, expected: str) -> None:
+    graph, client, samples = solo
+    robot = load_robot("solo12")
+    q = robot.standing_configuration()
+    request: dict[str, Any] = {"q": q.tolist()}
+    if "q" in change:
+        request["q"] = change["q"]
+    if "v" in change:
+        request["v"] = change["v"]
+    if "q_nan" in change:
+        q_bad = q.copy()
+        q_bad[change["q_nan"]] = math.nan
+        request["q"] = q_bad.tolist()
+    if "quaternion" in change:
+        q_bad = q.copy()
+        q_bad[3:7] = change["quaternion"]
+        request["q"] = q_bad.tolist()
+    if "robot" in change:
+        request["robot"] = change["robot"]
+    if "terrain" in change:
+        points = [Point(x=0.0, y=0.0, z=0.0), Point(x=1.0, y=0.0, z=0.0), Point(x=2.0, y=0.0, z=0.0)]
+        request["set_terrain"] = True
+        request["terrain"] = Terrain(surfaces=[Surface(name="line", vertices=points, friction=0.5)])
+    response = reset(client, **request)
+    assert not response.success
+    assert expected in response.message
+    assert graph.alive()
+
+
+def test_reset_with_terrain_then_stand(solo: Any) -> None:
+    graph, client, samples = solo
+    robot = load_robot("solo12")
+    height = 0.1
+    corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+    surface = Surface(name="platform", vertices=[Point(x=x, y=y, z=height) for x, y in corners], friction=0.8)
+    q0 = robot.standing_configuration(ground_height=height)
+    response = reset(client, q=q0.tolist(), set_terrain=True, terrain=Terrain(surfaces=[surface]))
+    assert response.success, response.message
+    assert "platform" in response.message
+    t = samples.sim_time()
+    wait_sim_time(client, samples, t + 1.0, timeout_sec=60.0)
+    assert abs(samples.base[-1].pose.pose.position.z - q0[2]) < 0.01
+    assert reset(client, set_terrain=True, terrain=Terrain(surfaces=[])).success  # back to the floor plane
+
+
+def test_apply_wrench_velocity_change_is_impulse_over_mass(solo: Any) -> None:
+    """In the air (no contact, horizontal push): the base velocity change is F T / m within 10 %."""
+    graph, client, samples = solo
+    robot = load_robot("solo12")
+    q = robot.standing_configuration()
+    q[2] += 3.0
+    assert reset(client, q=q.tolist()).success
+    client.spin_for(0.2)
+    t_start = samples.sim_time()
+    wait_sim_time(client, samples, t_start + 0.05, timeout_sec=30.0)
+    force = np.array([3.0, -2.0, 0.0]) * robot.mass  # 3 and -2 m/s^2 for the whole robot
+    duration = 0.2
+    request = ApplyWrench.Request(body="", duration_sec=duration)
+    request.wrench.force = Vector3(x=float(force[0]), y=float(force[1]), z=0.0)
+    response = client.call("/mujoco_bridge/apply_wrench", ApplyWrench, request, timeout_sec=10.0)
+    assert response.success, response.message
+    t_push = samples.sim_time()
+    samples.base.clear()
+    wait_sim_time(client, samples, t_push + duration + 0.15, timeout_sec=60.0)
+    window = sorted(samples.base, key=stamp_sec)
+    first, last = window[0], window[-1]
+    assert stamp_sec(first) <= t_push + 0.01 and stamp_sec(last) >= t_push + duration + 0.1
+
+    def world_velocity(msg: Odometry) -> np.ndarray:
+        o = msg.pose.pose.orientation
+        x, y, z, w = o.x, o.y, o.z, o.w
+        rotation = np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+            ]
+        )
+        t = msg.twist.twist.linear
+        return rotation @ np.array([t.x, t.y, t.z])
+
+    change = world_velocity(last) - world_velocity(first)
+    expected = force * duration / robot.mass
+    np.testing.assert_allclose(change[:2], expected[:2], rtol=0.10)
+    bad = ApplyWrench.Request(body="no_such_link", duration_sec=0.1)
+    response = client.call("/mujoco_bridge/apply_wrench", ApplyWrench, bad, timeout_sec=10.0)
+    assert not response.success and "base_link" in response.message
+    response = client.call(
+        "/mujoco_bridge/apply_wrench", ApplyWrench, ApplyWrench.Request(duration_sec=0.0), 10.0
+    )
+    assert not response.success and "duration_sec" in response.message
+    assert reset(client).success
+
+
+def test_status_reports_rate_and_counters(solo: Any) -> None:
+    graph, client, samples = solo
+    samples.status.clear()
+    start = time.monotonic()
+    client.spin_until(lambda: len(samples.status) >= 11, 5.0)
+    rate = (len(samples.status) - 1) / (time.monotonic() - start)
+    assert 5.0 < rate < 15.0  # 10 Hz of wall time, loose: a shared machine
+    status = samples.status[-1]
+    assert status.robot == "solo12" and status.mode == "lockstep"
+    assert status.real_time_factor > 0.0 and status.steps > 0
+
+
+def test_joint_states_are_in_pinocchio_order_and_finite(solo: Any) -> None:
+    graph, client, samples = solo
+    robot = load_robot("solo12")
+    messages = client.collect("/joint_states", JointState, 3, timeout_sec=5.0)
+    assert len(messages) == 3
+    for msg in messages:
+        assert list(msg.name) == list(robot.joint_names)
+        assert len(msg.position) == len(msg.velocity) == len(msg.effort) == robot.num_joints
+        assert np.all(np.isfinite(msg.position)) and np.all(np.isfinite(msg.effort))
