@@ -308,6 +308,7 @@ class Controller:
         self._last_base: np.ndarray | None = None
         self._last_t = -math.inf
         self._stance_since: dict[str, float] = {}
+        self._last_contacts: tuple[Contact, ...] | None = None
         self._filter: dict[str, np.ndarray] = {}
         self.ticks = 0
         self.failures = 0
@@ -546,6 +547,7 @@ class Controller:
                 ref.rotation = _rotation(sample.effector_orientations[e]) if kind == "flat" else None
         self.hid.force.set_reference(np.concatenate(stance_wrench) if stance_wrench else np.zeros(0))
         self.hid.momentum.set_reference(hdot_des)
+        contacts_tuple = self._reuse_contacts(tuple(contacts))
         R_plan = _rotation(sample.q[3:7])
         self.hid.base_orientation.set_reference(R_plan, R_plan @ sample.v[3:6], R_plan @ a_ff[3:6])
         self.hid.posture.set_reference(sample.q[7:], sample.v[6:], a_ff[6:], correction)
@@ -555,7 +557,24 @@ class Controller:
             float(np.linalg.norm(dh[3:6])),
             float(np.linalg.norm(dh[6:9])),
         )
-        return tuple(contacts), tuple(swing), h_des, h.copy(), errors
+        return contacts_tuple, tuple(swing), h_des, h.copy(), errors
+
+    def _reuse_contacts(self, contacts: tuple[Contact, ...]) -> tuple[Contact, ...]:
+        """The previous tuple when equal by value (the HID then skips rebuilding the cone rows)."""
+        last = self._last_contacts
+        if last is not None and len(last) == len(contacts):
+            same = all(
+                a.effector == b.effector
+                and a.kind == b.kind
+                and a.friction == b.friction
+                and a.max_normal_force == b.max_normal_force
+                and np.array_equal(a.rotation, b.rotation)
+                for a, b in zip(last, contacts)
+            )
+            if same:
+                return last
+        self._last_contacts = contacts
+        return contacts
 
     def _estimate_contacts(self, measured: MeasuredState) -> list[str]:
         if measured.contacts is not None:

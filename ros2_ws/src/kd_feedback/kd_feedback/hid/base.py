@@ -53,7 +53,12 @@ class Task(ABC):
 
     def weights(self, layout: VariableLayout) -> np.ndarray:
         """(rows,) per-row weights (default: ``weight`` on every row)."""
-        return np.full(self.dimension(layout), self.weight)
+        cache = self.__dict__.setdefault("_weights_cache", {})
+        w = cache.get(layout.key)
+        if w is None or (w.size and w[0] != self.weight):
+            w = np.full(self.dimension(layout), self.weight)
+            cache[layout.key] = w
+        return w
 
     def compute_error(self, state: DynamicsState, layout: VariableLayout, x: np.ndarray) -> np.ndarray:
         """Residual J x − b at x."""

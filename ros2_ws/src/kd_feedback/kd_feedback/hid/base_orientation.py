@@ -70,7 +70,7 @@ class BaseOrientationTask(Task):
 
     def compute_target(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
         _, b = self._get(layout)
-        R = _quaternion_to_rotation(state.q[3:7])
+        R = state.data.oMi[1].rotation  # base placement (free-flyer joint), computed by update()
         error = pin.log3(self.rotation @ R.T)
         world = (
             self.angular_acceleration + self.kp * error + self.kd * (self.angular_velocity - R @ state.v[3:6])

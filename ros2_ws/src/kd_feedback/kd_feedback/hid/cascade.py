@@ -395,18 +395,12 @@ class HierarchicalInverseDynamics:
         tau = recover_torques(state, layout, x)
 
         # Checks on the returned solution (cheap: a few matrix-vector products).
-        violation = float(np.max(np.abs(A0 @ x - b0)))
-        if problem.n_in:
-            Cx = problem.C @ x
-            violation = max(
-                violation,
-                float(np.max(problem.l - Cx, initial=0.0)),
-                float(np.max(Cx - problem.u, initial=0.0)),
-            )
         if not np.all(np.isfinite(x)):
             success, status, violation = False, "non-finite solution", float("inf")
-        elif success and violation > s.failure_violation:
-            success, status = False, f"hard rows violated by {violation:.3g}"
+        else:
+            violation = max(self._violation(problem, A0, b0, x), 0.0)
+            if success and violation > s.failure_violation:
+                success, status = False, f"hard rows violated by {violation:.3g}"
         stance_residual = float(np.linalg.norm(layout.Jc @ x[:nv] - stance_target)) if layout.n_force else 0.0
         momentum_residual = float(
             np.linalg.norm((state.A @ x[:nv] + state.dA_v - self.momentum.reference) / self.mass)

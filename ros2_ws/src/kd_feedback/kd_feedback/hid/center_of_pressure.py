@@ -33,10 +33,16 @@ class CenterOfPressure(Constraint):
 
     def __init__(self) -> None:
         self.contacts: dict[str, Contact] = {}
+        self._last_contacts: tuple[Contact, ...] | None = None
+        self._built: set[tuple] = set()  # layouts whose rows match the current contacts
         self._buffers: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def set_contacts(self, contacts: tuple[Contact, ...]) -> None:
+        if contacts is self._last_contacts:
+            return
         self.contacts = {c.effector: c for c in contacts}
+        self._last_contacts = contacts
+        self._built.clear()
 
     def num_inequalities(self, layout: VariableLayout) -> int:
         return _ROWS_PER_CONTACT * sum(1 for k in layout.kinds if k == "flat")
@@ -50,6 +56,9 @@ class CenterOfPressure(Constraint):
             buffers = (np.zeros((rows, layout.nx)), np.full(rows, -_INF), np.zeros(rows))
             self._buffers[layout.key] = buffers
         C, lo, hi = buffers
+        if layout.key in self._built:
+            return C, lo, hi  # rows depend on the contact frames only, not on the state
+        self._built.add(layout.key)
         r = 0
         for name, kind in zip(layout.stance, layout.kinds):
             if kind != "flat":

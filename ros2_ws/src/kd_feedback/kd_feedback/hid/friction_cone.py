@@ -37,10 +37,16 @@ class FrictionCone(Constraint):
         self._directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (m, 2)
         self._inner = np.cos(np.pi / facets)
         self.contacts: dict[str, Contact] = {}
+        self._last_contacts: tuple[Contact, ...] | None = None
+        self._built: set[tuple] = set()  # layouts whose rows match the current contacts
         self._buffers: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def set_contacts(self, contacts: tuple[Contact, ...]) -> None:
+        if contacts is self._last_contacts:
+            return
         self.contacts = {c.effector: c for c in contacts}
+        self._last_contacts = contacts
+        self._built.clear()
 
     def num_inequalities(self, layout: VariableLayout) -> int:
         return (self.facets + 1) * len(layout.stance)
@@ -54,6 +60,9 @@ class FrictionCone(Constraint):
             buffers = (np.zeros((rows, layout.nx)), np.zeros(rows), np.zeros(rows))
             self._buffers[layout.key] = buffers
         C, lo, hi = buffers
+        if layout.key in self._built:
+            return C, lo, hi  # rows depend on the contact frames only, not on the state
+        self._built.add(layout.key)
         m = self.facets
         for i, name in enumerate(layout.stance):
             contact = self.contacts[name]

@@ -1,0 +1,425 @@
+r"""The ``feedback`` ROS 2 node: the 1 kHz controller (``kd_feedback.controller``) on the graph.
+
+Run: ``python -m kd_feedback.node --ros-args -p robot:=talos``.
+
+Lockstep protocol (graph protocol, ARCHITECTURE.md §2): the bridge publishes, per
+sim step, ``/clock``, ``/base_state``, ``/contact_wrenches`` and last
+``/joint_states``, all stamped with the sim time t. The node keeps the latest of
+each; when it holds a ``/joint_states`` and a ``/base_state`` with the same stamp
+(checked on every arrival; never twice for one stamp) it ticks the controller once
+and publishes exactly one ``/joint_torque_cmd`` stamped t. ``/contact_wrenches`` of
+that stamp give the contact flags (else the previous ones).
+
+The tick never raises: the controller falls back to a safe command on any failure
+and counts it. Balance starts with the first state. Services: ``~/execute``
+(kd_msgs/ExecutePlan), ``~/compute_gains`` (kd_msgs/ComputeGains, calls
+``kd_feedback.gains.compute_gains`` lazily), ``~/stop`` (std_srvs/Trigger). Topics:
+``~/status`` (kd_msgs/ControllerStatus, ``status_rate_hz``), ``~/momentum_desired``
+and ``~/momentum_measured`` (geometry_msgs/TwistStamped, linear = l [kg m/s],
+angular = k [kg m²/s], world frame, at ``momentum_rate_hz`` of sim time; 0 = every tick).
+
+Threads: the state subscriptions (the tick) are in one mutually exclusive callback
+group; services and the status timer in another, run by a two-thread
+MultiThreadedExecutor so a long ``compute_gains`` never blocks the tick. A lock
+guards the controller between the two. Parameter ``executor`` ("multi" default, or
+"single": one thread, lower per-tick overhead but services block the tick) lets
+one measure the difference.
+
+Parameters: ``robot`` (solo12|talos, read-only), ``friction`` (0.7),
+``lowpass_cutoff_hz`` (50), ``status_rate_hz`` (10), ``momentum_rate_hz`` (100),
+``executor`` (multi|single, read-only).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from array import array
+from typing import Any
+
+import numpy as np
+import rclpy
+import yaml
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from kd_core import ros_convert
+from kd_core.errors import KdError
+from kd_core.robots import load_robot, robot_names
+from kd_feedback.controller import Controller, ControllerSettings, MeasuredState, TickReport
+from kd_msgs.msg import ContactWrenches, ControllerStatus, JointTorqueCommand
+from kd_msgs.srv import ComputeGains, ExecutePlan
+
+STATE_QOS = QoSProfile(
+    reliability=QoSReliabilityPolicy.RELIABLE,
+    history=QoSHistoryPolicy.KEEP_LAST,
+    depth=5,
+    durability=QoSDurabilityPolicy.VOLATILE,
+)
+STATUS_QOS = QoSProfile(
+    reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
+)
+_QP_WINDOW = 4096
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+class FeedbackNode(Node):
+    """See the module docstring."""
+
+    def __init__(self) -> None:
+        super().__init__("feedback")
+        self.declare_parameter(
+            "robot", "solo12", ParameterDescriptor(description=f"robot name: {robot_names()}", read_only=True)
+        )
+        self.declare_parameter("friction", 0.7, ParameterDescriptor(description="Coulomb friction (> 0)"))
+        self.declare_parameter(
+            "lowpass_cutoff_hz",
+            50.0,
+            ParameterDescriptor(description="feedforward filter cutoff [Hz], 0 = off"),
+        )
+        self.declare_parameter(
+            "status_rate_hz", 10.0, ParameterDescriptor(description="~/status rate [Hz] > 0")
+        )
+        self.declare_parameter(
+            "momentum_rate_hz",
+            100.0,
+            ParameterDescriptor(description="momentum topics rate [Hz of sim time], 0 = every tick"),
+        )
+        self.declare_parameter(
+            "executor", "multi", ParameterDescriptor(description="multi | single", read_only=True)
+        )
+        robot_name = str(self.get_parameter("robot").value)
+        self.robot = load_robot(robot_name)  # raises UnknownRobot with the valid names
+        self.executor_kind = str(self.get_parameter("executor").value)
+        if self.executor_kind not in ("multi", "single"):
+            raise KdError(f"parameter executor={self.executor_kind!r}; valid: 'multi', 'single'")
+        friction = float(self.get_parameter("friction").value)
+        cutoff = float(self.get_parameter("lowpass_cutoff_hz").value)
+        if not friction > 0.0 or cutoff < 0.0:
+            raise KdError(f"friction={friction} must be > 0 and lowpass_cutoff_hz={cutoff} >= 0")
+        self.controller = Controller(
+            self.robot, ControllerSettings(friction=friction, lowpass_cutoff_hz=cutoff)
+        )
+        self.lock = threading.Lock()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        # Preallocated per-tick buffers.
+        self.n = self.robot.num_joints
+        self.q = np.zeros(self.robot.nq)
+        self.v = np.zeros(self.robot.nv)
+        self.joint_index: np.ndarray | None = None  # message order -> pinocchio order
+        self.command = JointTorqueCommand()
+        self.command.joint_names = list(self.robot.joint_names)
+        self.contacts: dict[str, bool] | None = None
+        self.contacts_stamp = -1
+        self.joint_msg: JointState | None = None
+        self.base_msg: Odometry | None = None
+        self.last_tick_stamp = -1
+        self.qp_times = np.zeros(_QP_WINDOW)
+        self.qp_count = 0
+        self.last_report: TickReport | None = None
+        self.momentum_period_ns = 0
+        self.last_momentum_ns = -(10**18)
+        self._update_momentum_period(float(self.get_parameter("momentum_rate_hz").value))
+        self.sim_time_ns = 0
+
+        tick_group = MutuallyExclusiveCallbackGroup()
+        service_group = MutuallyExclusiveCallbackGroup()
+        self.command_pub = self.create_publisher(JointTorqueCommand, "/joint_torque_cmd", STATE_QOS)
+        self.status_pub = self.create_publisher(ControllerStatus, "~/status", STATUS_QOS)
+        self.desired_pub = self.create_publisher(TwistStamped, "~/momentum_desired", STATUS_QOS)
+        self.measured_pub = self.create_publisher(TwistStamped, "~/momentum_measured", STATUS_QOS)
+        self.desired_msg = TwistStamped()
+        self.desired_msg.header.frame_id = "world"
+        self.measured_msg = TwistStamped()
+        self.measured_msg.header.frame_id = "world"
+        self.create_subscription(
+            JointState, "/joint_states", self._on_joint_states, STATE_QOS, callback_group=tick_group
+        )
+        self.create_subscription(
+            Odometry, "/base_state", self._on_base_state, STATE_QOS, callback_group=tick_group
+        )
+        self.create_subscription(
+            ContactWrenches, "/contact_wrenches", self._on_contacts, STATE_QOS, callback_group=tick_group
+        )
+        self.create_subscription(Clock, "/clock", self._on_clock, STATE_QOS, callback_group=tick_group)
+        self.create_service(ExecutePlan, "~/execute", self._on_execute, callback_group=service_group)
+        self.create_service(Trigger, "~/stop", self._on_stop, callback_group=service_group)
+        gains_group = MutuallyExclusiveCallbackGroup()
+        self.create_service(
+            ComputeGains, "~/compute_gains", self._on_compute_gains, callback_group=gains_group
+        )
+        rate = float(self.get_parameter("status_rate_hz").value)
+        if not rate > 0.0:
+            raise KdError(f"status_rate_hz={rate} must be > 0")
+        self.status_timer = self.create_timer(1.0 / rate, self._publish_status, callback_group=service_group)
+        self.get_logger().info(
+            f"feedback ready: robot={robot_name}, {self.n} joints, executor={self.executor_kind}; balancing on the "
+            "first state"
+        )
+
+    # -- parameters ----------------------------------------------------------------------------
+
+    def _update_momentum_period(self, rate: float) -> None:
+        self.momentum_period_ns = 0 if rate <= 0.0 else int(1e9 / rate)
+
+    def _on_set_parameters(self, parameters: list) -> SetParametersResult:
+        for p in parameters:
+            if p.name == "status_rate_hz" and not float(p.value) > 0.0:
+                return SetParametersResult(successful=False, reason=f"status_rate_hz={p.value} must be > 0")
+            if p.name == "momentum_rate_hz":
+                if float(p.value) < 0.0:
+                    return SetParametersResult(
+                        successful=False, reason=f"momentum_rate_hz={p.value} must be >= 0"
+                    )
+                self._update_momentum_period(float(p.value))
+            if p.name in ("friction", "lowpass_cutoff_hz"):
+                return SetParametersResult(
+                    successful=False,
+                    reason=f"{p.name} is applied at start only; restart the node to change it",
+                )
+        return SetParametersResult(successful=True)
+
+    # -- state subscriptions and the tick --------------------------------------------------------
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.sim_time_ns = _stamp_ns(msg.clock)
+
+    def _on_contacts(self, msg: ContactWrenches) -> None:
+        try:
+            self.contacts = {name: bool(flag) for name, flag in zip(msg.effectors, msg.in_contact)}
+            self.contacts_stamp = _stamp_ns(msg.header.stamp)
+        except Exception as exc:  # a malformed message must not stop the node
+            self.get_logger().warning(f"bad /contact_wrenches ignored: {exc}")
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        self.joint_msg = msg
+        self._try_tick()
+
+    def _on_base_state(self, msg: Odometry) -> None:
+        self.base_msg = msg
+        self._try_tick()
+
+    def _joint_order(self, names: list[str]) -> np.ndarray:
+        expected = list(self.robot.joint_names)
+        if list(names) == expected:
+            return np.arange(self.n)
+        lookup = {name: i for i, name in enumerate(names)}
+        missing = [n for n in expected if n not in lookup]
+        if missing:
+            raise KdError(f"/joint_states lacks joints {missing}")
+        return np.array([lookup[n] for n in expected])
+
+    def _try_tick(self) -> None:
+        js, base = self.joint_msg, self.base_msg
+        if js is None or base is None:
+            return
+        stamp = _stamp_ns(js.header.stamp)
+        if stamp != _stamp_ns(base.header.stamp) or stamp == self.last_tick_stamp:
+            return
+        self.last_tick_stamp = stamp
+        try:
+            self._tick(js, base, stamp)
+        except Exception as exc:  # never leave a state unanswered: damping-free zero command
+            self.get_logger().error(f"tick failed: {type(exc).__name__}: {exc}")
+            self.command.header.stamp = js.header.stamp
+            self.command.torques = array("d", bytes(8 * self.n))
+            self.command_pub.publish(self.command)
+
+    def _tick(self, js: JointState, base: Odometry, stamp: int) -> None:
+        if self.joint_index is None or len(js.name) != self.n:
+            self.joint_index = self._joint_order(list(js.name))
+        q, v = self.q, self.v
+        pose = base.pose.pose
+        q[0], q[1], q[2] = pose.position.x, pose.position.y, pose.position.z
+        q[3], q[4], q[5], q[6] = (
+            pose.orientation.x,
+            pose.orientation.y,
+            pose.orientation.z,
+            pose.orientation.w,
+        )
+        twist = base.twist.twist
+        v[0], v[1], v[2] = twist.linear.x, twist.linear.y, twist.linear.z
+        v[3], v[4], v[5] = twist.angular.x, twist.angular.y, twist.angular.z
+        position = np.asarray(js.position, dtype=float)
+        velocity = np.asarray(js.velocity, dtype=float)
+        q[7:] = position[self.joint_index]
+        v[6:] = velocity[self.joint_index]
+        t = stamp * 1e-9
+        with self.lock:
+            report = self.controller.tick(MeasuredState(t, q, v, self.contacts))
+        self.command.header.stamp = js.header.stamp
+        self.command.torques = array("d", report.tau.tobytes())
+        self.command_pub.publish(self.command)
+        self.last_report = report
+        self.qp_times[self.qp_count % _QP_WINDOW] = report.qp_time_us
+        self.qp_count += 1
+        if stamp - self.last_momentum_ns >= self.momentum_period_ns:
+            self.last_momentum_ns = stamp
+            for msg, value in (
+                (self.desired_msg, report.momentum_desired),
+                (self.measured_msg, report.momentum_measured),
+            ):
+                msg.header.stamp = js.header.stamp
+                tw = msg.twist
+                tw.linear.x, tw.linear.y, tw.linear.z = float(value[0]), float(value[1]), float(value[2])
+                tw.angular.x, tw.angular.y, tw.angular.z = float(value[3]), float(value[4]), float(value[5])
+            self.desired_pub.publish(self.desired_msg)
+            self.measured_pub.publish(self.measured_msg)
+
+    # -- status --------------------------------------------------------------------------------
+
+    def _publish_status(self) -> None:
+        try:
+            msg = ControllerStatus()
+            report = self.last_report
+            count = self.qp_count
+            window = self.qp_times[: min(count, _QP_WINDOW)]
+            with self.lock:
+                controller = self.controller
+                msg.mode = controller.mode if count else "idle"
+                plan = controller.plan
+                msg.plan_id = plan.plan_id if plan is not None and controller.mode == "execute" else ""
+                msg.plan_duration_sec = float(plan.duration) if plan is not None else 0.0
+                msg.ticks = int(controller.ticks)
+                msg.qp_failures = int(controller.failures)
+                msg.saturations = int(controller.saturations)
+                msg.message = controller.last_message
+            if report is not None:
+                msg.header.stamp.sec = int(report.t)
+                msg.header.stamp.nanosec = int(round((report.t - int(report.t)) * 1e9)) % 1_000_000_000
+                msg.plan_time_sec = float(report.plan_time_sec)
+                msg.com_error_m = float(report.com_error_m)
+                msg.lmom_error = float(report.lmom_error)
+                msg.amom_error = float(report.amom_error)
+                msg.qp_time_us = float(report.qp_time_us)
+                if window.size:
+                    msg.qp_time_p99_us = float(np.percentile(window, 99))
+            self.qp_count = 0
+            self.status_pub.publish(msg)
+        except Exception as exc:
+            self.get_logger().warning(f"status not published: {exc}")
+
+    # -- services ------------------------------------------------------------------------------
+
+    def _on_execute(
+        self, request: ExecutePlan.Request, response: ExecutePlan.Response
+    ) -> ExecutePlan.Response:
+        try:
+            plan = ros_convert.motion_plan_from_msg(request.plan)
+            received = ros_convert.gains_from_msg(request.gains)
+            gains = received if received.gains else None
+            delay = float(request.start_delay_sec)
+            with self.lock:
+                self.controller.execute(plan, gains, delay)
+            response.success = True
+            response.message = (
+                f"executing plan {plan.plan_id} ({plan.duration:.3f} s, {plan.num_knots} knots) "
+                f"{'with gains ' + ', '.join(sorted(gains.gains)) if gains else 'without gains (feedforward + PD)'}"
+                f" after {delay:.3f} s"
+            )
+            self.get_logger().info(response.message)
+        except KdError as exc:
+            response.success = False
+            response.message = f"plan rejected: {exc}"
+            self.get_logger().warning(response.message)
+        except Exception as exc:
+            response.success = False
+            response.message = f"plan rejected: {type(exc).__name__}: {exc}"
+            self.get_logger().error(response.message)
+        return response
+
+    def _on_stop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        try:
+            with self.lock:
+                was = self.controller.mode
+                self.controller.stop()
+            response.success = True
+            response.message = f"stopped ({was}); balancing around the measured state"
+        except Exception as exc:
+            response.success = False
+            response.message = f"stop failed: {exc}"
+        return response
+
+    def _on_compute_gains(
+        self, request: ComputeGains.Request, response: ComputeGains.Response
+    ) -> ComputeGains.Response:
+        start = time.perf_counter()
+        try:
+            try:
+                from kd_feedback import gains as gains_module
+
+                compute = gains_module.compute_gains  # type: ignore[attr-defined]
+            except (ImportError, AttributeError) as exc:
+                response.success = False
+                response.message = f"kd_feedback.gains.compute_gains is not available: {exc}"
+                return response
+            plan = ros_convert.motion_plan_from_msg(request.plan)
+            if plan.robot != self.robot.name:
+                raise KdError(f"plan.robot={plan.robot!r} but this node runs robot {self.robot.name!r}")
+            settings = None
+            if request.settings_yaml.strip():
+                overrides = yaml.safe_load(request.settings_yaml)
+                if not isinstance(overrides, dict):
+                    raise KdError("settings_yaml must be a YAML mapping of GainSettings fields")
+                settings_type = gains_module.GainSettings  # type: ignore[attr-defined]
+                try:
+                    settings = settings_type(**overrides)
+                except TypeError as exc:
+                    raise KdError(f"settings_yaml: {exc}") from exc
+            result = compute(plan, self.robot, settings=settings)
+            response.gains = ros_convert.gains_to_msg(result)
+            response.success = True
+            response.message = f"gains {sorted(result.gains)} for plan {plan.plan_id}"
+        except KdError as exc:
+            response.success = False
+            response.message = f"compute_gains failed: {exc}"
+        except Exception as exc:
+            response.success = False
+            response.message = f"compute_gains failed: {type(exc).__name__}: {exc}"
+        finally:
+            response.compute_sec = time.perf_counter() - start
+        if not response.success:
+            self.get_logger().warning(response.message)
+        return response
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node: FeedbackNode | None = None
+    try:
+        node = FeedbackNode()
+        executor = (
+            MultiThreadedExecutor(num_threads=2)
+            if node.executor_kind == "multi"
+            else SingleThreadedExecutor()
+        )
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except KdError as exc:
+        print(f"feedback: cannot start: {exc}", flush=True)
+        raise SystemExit(2) from None
+    except Exception:
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
