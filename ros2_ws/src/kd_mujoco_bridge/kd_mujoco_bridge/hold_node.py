@@ -6,8 +6,9 @@ following the graph protocol's tick rule: store the latest /joint_states and
 /base_state, tick when both carry the same stamp (once per stamp), publish
 /joint_torque_cmd with that stamp.
 
-Parameters: ``robot`` (solo12), ``stop_after_sec`` (sim time after which it
-stops answering, to exercise the bridge's stale-command path; < 0 = never),
+Parameters: ``robot`` (solo12), ``stop_after_sec`` (seconds of sim time after
+its first answer at which it stops answering, to exercise the bridge's
+stale-command path; < 0 = never),
 ``posture`` ("" = the robot's reference posture, else an SRDF posture name).
 
 Run: ``python -m kd_mujoco_bridge.hold_node --ros-args -p robot:=talos``.
@@ -60,6 +61,7 @@ class PostureHoldNode(Node):
         self.joints: JointState | None = None
         self.base: Odometry | None = None
         self.last_tick_ns = -1
+        self.first_tick_ns = -1
         self.command = JointTorqueCommand()
         self.command.joint_names = list(self.robot.joint_names)
         self.q = np.zeros(self.robot.nq)
@@ -80,7 +82,9 @@ class PostureHoldNode(Node):
         if stamp != _stamp_ns(self.base.header.stamp) or stamp == self.last_tick_ns:
             return
         self.last_tick_ns = stamp
-        if 0 <= self.stop_after_ns < stamp:
+        if self.first_tick_ns < 0:
+            self.first_tick_ns = stamp
+        if 0 <= self.stop_after_ns < stamp - self.first_tick_ns:
             return
         p, o = self.base.pose.pose.position, self.base.pose.pose.orientation
         t = self.base.twist.twist
