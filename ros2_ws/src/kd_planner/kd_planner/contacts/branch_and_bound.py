@@ -11,9 +11,10 @@ Solves a ``MixedIntegerConicProgram`` (convex except for x_i in {0,1}):
   depth-first dive after each selection: the child that agrees with the
   rounded relaxation is solved at once, the other child is pushed on the
   heap. Dives find incumbents early; best-bound keeps the proof short.
-* **Branching.** On the most fractional binary (min(x, 1 - x) largest; ties go
-  to the earliest contact, whose choice constrains every later one).
-* **Rounding heuristic.** At the root and at the start of every dive, each
+* **Branching.** GUB rule: the most undecided contact (largest 1 - max_r H_r,
+  ties to the earliest contact, whose choice constrains every later one) is
+  branched on its leading surface, H = 1 (dived into first) or H = 0.
+* **Rounding heuristic.** At the root and at the start of every tenth dive, each
   group (one contact's surfaces) is rounded to its largest value and the
   convex problem with all binaries fixed is solved; a feasible result is an
   incumbent. Caller-supplied assignments (e.g. the previous sequential-convex
@@ -142,6 +143,38 @@ def _round_groups(program: MixedIntegerConicProgram, xb: np.ndarray) -> np.ndarr
     return out
 
 
+def _branching_choice(
+    program: MixedIntegerConicProgram,
+    xb: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    fractionality: np.ndarray,
+    tol: float,
+) -> tuple[int, float]:
+    """Binary to branch on and the value the dive fixes first.
+
+    Group (GUB) rule: among the groups that are not integral, take the most
+    undecided one (largest 1 - max_r H_r; ties to the earliest contact) and
+    branch on its leading binary, diving with it fixed to 1 (the contact is
+    then placed) and leaving "= 0" for later. Binaries outside groups fall
+    back to the most fractional one, diving towards its rounding.
+    """
+    best_score, best_j = -1.0, -1
+    for positions, _ in program.groups:
+        idx = np.array(positions, dtype=int)
+        free = idx[lower[idx] < upper[idx]]
+        if free.size == 0 or float(np.max(fractionality[idx])) <= tol:
+            continue
+        leader = int(free[np.argmax(xb[free])])
+        score = 1.0 - float(xb[leader])
+        if score > best_score + 1e-9:
+            best_score, best_j = score, leader
+    if best_j >= 0:
+        return best_j, 1.0
+    j = int(np.argmax(fractionality))
+    return j, 1.0 if xb[j] >= 0.5 else 0.0
+
+
 def solve_branch_and_bound(
     program: MixedIntegerConicProgram,
     settings: BranchAndBoundSettings | None = None,
@@ -242,14 +275,13 @@ def solve_branch_and_bound(
             if obj < best_obj:
                 best_obj, best_x = obj, rounded
             continue
-        if settings.rounding_heuristic and (nodes == 1 or starting_dive):
+        if settings.rounding_heuristic and (nodes == 1 or (starting_dive and nodes % 10 == 0)):
             candidate = np.clip(_round_groups(program, xb), lower, upper)
             try_assignment(candidate)
             if close_enough(bound):
                 pruned_bound = min(pruned_bound, bound)
                 continue
-        j = int(np.argmax(fractionality))  # first maximum = earliest binary
-        toward = 1.0 if xb[j] >= 0.5 else 0.0
+        j, toward = _branching_choice(program, xb, lower, upper, fractionality, tol)
         children = []
         for v in (toward, 1.0 - toward):
             lo, hi = lower.copy(), upper.copy()

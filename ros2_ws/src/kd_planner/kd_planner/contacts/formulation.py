@@ -261,6 +261,12 @@ def validate_inputs(terrain: Terrain, robot: RobotModel, sequence: ContactSequen
     """Raise InvalidSurface / InvalidMotion for inputs the planner cannot use."""
     if not isinstance(terrain, Terrain) or len(terrain) == 0:
         raise InvalidSurface("terrain has no surfaces; the contact planner needs at least one convex surface")
+    for s in terrain.surfaces:
+        if not (np.all(np.isfinite(s.A)) and np.all(np.isfinite(s.b))):
+            raise InvalidSurface(
+                f"surface {s.name!r}: repeated consecutive vertices (an edge of zero length); "
+                f"give each corner of the convex polygon once"
+            )
     names = robot.effector_names
     for i, c in enumerate(sequence.contacts):
         if c.effector not in names:
@@ -385,10 +391,29 @@ def build_contact_problem(
         boxes[n] = (lo, hi)
         return boxes[n]
 
+    def hand_box(n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Hands: within l_h of r + o_h while a foot m is within l_m of r + o_m, for every
+        foot contact m active at the same time, so p_n - p_m lies in (o_h - o_m) +- (l_h + l_m)."""
+        lo, hi = ws_lo.copy(), ws_hi.copy()
+        c = contacts[n]
+        reach_n = limits[n].com_distance
+        for m in range(N):
+            o = contacts[m]
+            if is_hand[m] or o.t_end < c.t_start or o.t_start > c.t_end:
+                continue
+            mlo, mhi = reach_box(m)
+            shift = offsets[c.effector] - offsets[o.effector]
+            radius = reach_n + limits[m].com_distance
+            lo = np.maximum(lo, mlo + shift - radius)
+            hi = np.minimum(hi, mhi + shift + radius)
+        return lo, hi
+
     free = [n for n in range(N) if not contacts[n].fixed]
     candidates: dict[int, list[int]] = {}
     shrunk_b: dict[tuple[int, int], np.ndarray] = {}
-    for n in free:
+    for n in sorted(free, key=lambda i: is_hand[i]):  # feet first: hand boxes use the feet's
+        if is_hand[n]:
+            boxes[n] = hand_box(n)
         lo, hi = reach_box(n)
         eff = effectors[contacts[n].effector]
         half = eff.half_size if eff.contact == "flat" else (0.0, 0.0)
@@ -558,12 +583,11 @@ def build_contact_problem(
 
     # --- Timesteps, CoM, momentum -------------------------------------------------------
     timesteps: list[Affine] = []
+    dt_range = settings.time_step_range or (0.5 * dt, 1.5 * dt)
     for k in range(1, K + 1):
         if time_varying:
             assert linearization is not None
-            d = B.add_variables(
-                f"dt[{k}]", 1, lower=settings.time_step_range[0], upper=settings.time_step_range[1]
-            )
+            d = B.add_variables(f"dt[{k}]", 1, lower=dt_range[0], upper=dt_range[1])
             bar = float(linearization.timesteps[k - 1])
             B.add_inequality(d - (bar + settings.time_trust_region))
             B.add_inequality((bar - settings.time_trust_region) - d)

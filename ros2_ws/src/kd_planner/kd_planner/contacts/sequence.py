@@ -247,7 +247,8 @@ class ContactPlannerSettings:
         reachability: "linear" (box between successive contacts) or "soc" (circles + yaw sectors).
         formulation: "hull" (convex-hull / perspective disjunctions) or "big_m" (computed big-M).
         time_step: knot spacing Delta t of the dynamics model [s].
-        time_step_range: (2,) Delta_min, Delta_max of the time-varying model [s].
+        time_step_range: (2,) Delta_min, Delta_max of the time-varying model [s]
+            (None = (0.5, 1.5) x time_step).
         time_trust_region: max change of a timestep per iteration (time-varying) [s].
         iterations: sequential convex iterations of the iterative models (>= 1).
         friction_pyramid_facets: 4 (inscribed pyramid, the linear cone of the light model).
@@ -262,7 +263,7 @@ class ContactPlannerSettings:
     reachability: str = "linear"
     formulation: str = "hull"
     time_step: float = 0.1
-    time_step_range: tuple[float, float] = (0.05, 0.15)
+    time_step_range: tuple[float, float] | None = None
     time_trust_region: float = 0.02
     iterations: int = 3
     surface_margin: float = 0.01
@@ -283,6 +284,9 @@ class ContactPlannerSettings:
             raise InvalidMotion(f"formulation={self.formulation!r}; valid: {list(FORMULATIONS)}")
         if not 0.01 <= self.time_step <= 0.5:
             raise InvalidMotion(f"time_step={self.time_step} must be in [0.01, 0.5] s")
+        if self.time_step_range is None:
+            object.__setattr__(self, "time_step_range", (0.5 * self.time_step, 1.5 * self.time_step))
+        assert self.time_step_range is not None
         lo, hi = self.time_step_range
         object.__setattr__(self, "time_step_range", (float(lo), float(hi)))
         if not 0.0 < lo <= self.time_step <= hi:
