@@ -1,0 +1,214 @@
+"""Closed-loop tests of kd_feedback.controller against the library MuJoCo Simulator (no ROS)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kd_core.errors import InvalidPlan, KdError
+from kd_core.plan import FeedbackGains
+from kd_core.robots import load_robot
+from kd_feedback.controller import (
+    Controller,
+    ControllerSettings,
+    MeasuredState,
+    SimulatorInterface,
+    run_closed_loop,
+    validate_execution,
+)
+from kd_feedback.hid import HidSolution
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_controller_plans import sway_plan, swing_plan
+
+simulator_module = pytest.importorskip("kd_mujoco_bridge.simulator")
+Simulator = simulator_module.Simulator
+
+
+def make_loop(name, q=None, v=None):
+    robot = load_robot(name)
+    sim = Simulator(robot)
+    if q is not None:
+        sim.reset(q, v)
+    return robot, sim, SimulatorInterface(sim, robot), Controller(robot)
+
+
+@pytest.mark.parametrize(("name", "impulse"), [("solo12", 0.5), ("talos", 20.0)])
+def test_balance_ten_seconds_then_lateral_push(name, impulse):
+    """Balance 10 s from standing_configuration (base drift <= 1 cm), then a lateral push."""
+    robot, sim, interface, controller = make_loop(name)
+    q0, _ = sim.state()
+    run_closed_loop(controller, interface, 10.0)
+    q, _ = sim.state()
+    assert np.linalg.norm(q[:3] - q0[:3]) <= 0.01
+    assert controller.failures == 0
+    sim.apply_external_wrench("", np.array([0.0, impulse / 0.1, 0.0]), np.zeros(3), 0.1)
+    reports = run_closed_loop(controller, interface, 3.0)
+    q, v = sim.state()
+    assert controller.failures == 0
+    assert max(r.com_error_m for r in reports) > 1e-3  # the push did move the robot
+    assert q[2] > 0.9 * q0[2]  # still standing
+    assert reports[-1].com_error_m < 0.01  # and back near the captured CoM
+    assert np.linalg.norm(v[:3]) < 0.05
+
+
+def test_sway_plan_without_gains_tracks_and_ends_in_balance():
+    robot = load_robot("solo12")
+    plan = sway_plan(robot)
+    _, sim, interface, controller = make_loop("solo12", plan.q[0], plan.v[0])
+    run_closed_loop(controller, interface, 0.1)
+    controller.execute(plan)
+    assert controller.executing
+    with pytest.raises(KdError, match="already executing"):
+        controller.execute(plan)
+    reports = run_closed_loop(controller, interface, plan.duration + 0.3)
+    executing = [r for r in reports if r.mode == "execute"]
+    assert len(executing) >= int(plan.duration / 1e-3) - 2
+    assert max(r.com_error_m for r in executing) < 0.01
+    assert reports[-1].mode == "balance" and not controller.executing
+    assert controller.failures == 0
+    # the plan moved the CoM by +-2 cm: the measured CoM must have followed it
+    swing = max(abs(r.momentum_measured[1]) for r in executing)
+    assert swing > 0.5 * np.max(np.abs(plan.lmom[:, 1]))
+
+
+def test_swing_foot_plan_lifts_the_foot_with_zero_force():
+    robot = load_robot("solo12")
+    plan = swing_plan(robot)
+    _, sim, interface, controller = make_loop("solo12", plan.q[0], plan.v[0])
+    controller.execute(plan)
+    swing_errors, heights, forces = [], [], []
+
+    def on_tick(state, report):
+        if report.mode == "execute" and "HR_FOOT" not in report.stance:
+            position = sim.effector_positions()["HR_FOOT"]
+            reference = plan.sample(report.plan_time_sec).effector_positions[3]
+            swing_errors.append(np.linalg.norm(position - reference))
+            heights.append(position[2])
+            forces.append(np.linalg.norm(sim.contact_wrenches()["HR_FOOT"].force))
+
+    reports = run_closed_loop(controller, interface, plan.duration + 0.2, on_tick)
+    assert len(swing_errors) > 500
+    assert max(swing_errors) < 0.01
+    assert max(heights) - min(heights) > 0.02  # lifted about 3 cm
+    assert np.median(forces) < 1e-6  # in the air, nothing pushes on it
+    assert {len(r.stance) for r in reports} == {3, 4}
+    assert controller.failures == 0
+
+
+def test_plan_with_gains_uses_them():
+    robot = load_robot("solo12")
+    plan = sway_plan(robot)
+    n = plan.num_knots
+    mass = robot.mass
+    K_h = np.zeros((n, 6, 9))
+    K_h[:, 0:3, 0:3] = -mass * 60.0 * np.eye(3)
+    K_h[:, 0:3, 3:6] = -15.0 * np.eye(3)
+    K_h[:, 3:6, 6:9] = -10.0 * np.eye(3)
+    gains = FeedbackGains(
+        plan_id=plan.plan_id,
+        times=plan.times.copy(),
+        gains={
+            "K_lambda": np.zeros((n, 24, 9)),
+            "K_h": K_h,
+            "K_q": np.zeros((n, 12, 36)),
+        },
+    )
+    _, sim, interface, controller = make_loop("solo12", plan.q[0], plan.v[0])
+    controller.execute(plan, gains)
+    reports = run_closed_loop(controller, interface, plan.duration)
+    assert controller.gains is gains or reports[-1].mode == "balance"
+    assert max(r.com_error_m for r in reports) < 0.01
+    assert controller.failures == 0
+
+
+def test_validate_execution_rejects_bad_plans_and_gains():
+    solo = load_robot("solo12")
+    plan = sway_plan(solo, knots=21)
+    validate_execution(plan, None, solo)
+    talos = load_robot("talos")
+    with pytest.raises(InvalidPlan, match="robot"):
+        validate_execution(plan, None, talos)
+    shuffled = sway_plan(solo, knots=21)
+    shuffled.times = shuffled.times[::-1].copy()
+    with pytest.raises(InvalidPlan, match="strictly increasing"):
+        validate_execution(shuffled, None, solo)
+    n = plan.num_knots
+    wrong_id = FeedbackGains("other", plan.times.copy(), {"K_h": np.zeros((n, 6, 9))})
+    with pytest.raises(InvalidPlan, match="plan_id"):
+        validate_execution(plan, wrong_id, solo)
+    wrong_shape = FeedbackGains(plan.plan_id, plan.times.copy(), {"K_lambda": np.zeros((n, 12, 9))})
+    with pytest.raises(InvalidPlan, match="K_lambda"):
+        validate_execution(plan, wrong_shape, solo)
+    wrong_q = FeedbackGains(plan.plan_id, plan.times.copy(), {"K_q": np.zeros((n, 12, 18))})
+    with pytest.raises(InvalidPlan, match="K_q"):
+        validate_execution(plan, wrong_q, solo)
+    nan_plan = sway_plan(solo, knots=21)
+    nan_plan.com[3, 0] = np.nan
+    with pytest.raises(InvalidPlan, match="NaN"):
+        validate_execution(nan_plan, None, solo)
+    controller = Controller(solo)
+    with pytest.raises(KdError, match="start_delay_sec"):
+        controller.execute(plan, None, -1.0)
+
+
+def test_qp_failure_falls_back_to_safe_command_and_is_counted():
+    robot, sim, interface, controller = make_loop("solo12")
+    run_closed_loop(controller, interface, 0.05)
+    good = controller._last_tau.copy()
+    original = controller.hid.solve
+
+    def failing(state, contacts, swing=()):
+        sol = original(state, contacts, swing)
+        return HidSolution(**{**sol.__dict__, "success": False, "status": "forced failure"})
+
+    controller.hid.solve = failing  # type: ignore[method-assign]
+    reports = run_closed_loop(controller, interface, 0.01)
+    assert all(r.fallback and not r.success for r in reports)
+    assert controller.failures == 10
+    assert all(np.all(np.isfinite(r.tau)) and np.all(np.abs(r.tau) <= robot.tau_max) for r in reports)
+    assert np.linalg.norm(reports[0].tau - good) < np.linalg.norm(good)  # near the last valid torques
+
+    def raising(state, contacts, swing=()):
+        raise RuntimeError("boom")
+
+    controller.hid.solve = raising  # type: ignore[method-assign]
+    report = controller.tick(interface.read_state())
+    assert report.fallback and "boom" in report.status
+    controller.hid.solve = original  # type: ignore[method-assign]
+    report = controller.tick(interface.read_state())
+    assert report.success and not report.fallback
+
+
+def test_bad_state_never_raises():
+    robot = load_robot("solo12")
+    controller = Controller(robot)
+    report = controller.tick(MeasuredState(0.0, np.zeros(3), np.zeros(2)))
+    assert report.fallback and np.all(np.isfinite(report.tau))
+    q = robot.standing_configuration()
+    q[8] = np.nan
+    report = controller.tick(MeasuredState(0.0, q, np.zeros(robot.nv)))
+    assert report.fallback and "NaN" in report.status
+
+
+def test_infeasible_plan_reports_saturation():
+    """A plan whose CoM jumps 30 cm sideways in 0.3 s: no friction cone can follow it."""
+    robot = load_robot("solo12")
+    plan = sway_plan(robot, amplitude=0.02, duration=2.0, knots=21)
+    plan.lmom[:, 1] += robot.mass * 5.0  # 5 m/s sideways, inconsistent with the forces
+    plan.forces[:, :, 1] += 10.0
+    _, sim, interface, controller = make_loop("solo12", plan.q[0], plan.v[0])
+    controller.execute(plan)
+    run_closed_loop(controller, interface, 0.3)
+    assert controller.saturations > 0
+    assert controller.failures == 0
+
+
+def test_settings_are_validated():
+    with pytest.raises(KdError, match="dt"):
+        ControllerSettings(dt=0.0)
+    with pytest.raises(KdError, match="fallback_decay"):
+        ControllerSettings(fallback_decay=2.0)
