@@ -18,16 +18,18 @@ and counts it. Balance starts with the first state. Services: ``~/execute``
 and ``~/momentum_measured`` (geometry_msgs/TwistStamped, linear = l [kg m/s],
 angular = k [kg m²/s], world frame, at ``momentum_rate_hz`` of sim time; 0 = every tick).
 
-Threads: the state subscriptions (the tick) are in one mutually exclusive callback
-group; services and the status timer in another, run by a two-thread
-MultiThreadedExecutor so a long ``compute_gains`` never blocks the tick. A lock
-guards the controller between the two. Parameter ``executor`` ("multi" default, or
-"single": one thread, lower per-tick overhead but services block the tick) lets
-one measure the difference.
+Threads: the state subscriptions and the command publisher (the tick) live on a hidden
+helper node ``_feedback_tick`` spun by its own single-threaded executor in the main
+thread; services, parameters and the status timer live on ``feedback``, spun by a
+second single-threaded executor in a background thread, so a long ``compute_gains``
+never blocks the tick (it only shares the GIL). A lock guards the controller between
+the two. Parameter ``executor``: "split" (default, measured fastest), "single" (both
+nodes in one single-threaded executor: services block ticks) or "multi" (rclpy
+MultiThreadedExecutor: about half the lockstep rate of "split" in our measurement).
 
 Parameters: ``robot`` (solo12|talos, read-only), ``friction`` (0.7),
 ``lowpass_cutoff_hz`` (50), ``status_rate_hz`` (10), ``momentum_rate_hz`` (100),
-``executor`` (multi|single, read-only).
+``executor`` (split|single|multi, read-only).
 """
 
 from __future__ import annotations
@@ -68,6 +70,7 @@ STATUS_QOS = QoSProfile(
     reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
 )
 _QP_WINDOW = 4096
+EXECUTORS = ("split", "single", "multi")
 
 
 def _stamp_ns(stamp: Any) -> int:
@@ -97,13 +100,13 @@ class FeedbackNode(Node):
             ParameterDescriptor(description="momentum topics rate [Hz of sim time], 0 = every tick"),
         )
         self.declare_parameter(
-            "executor", "multi", ParameterDescriptor(description="multi | single", read_only=True)
+            "executor", "split", ParameterDescriptor(description="split | single | multi", read_only=True)
         )
         robot_name = str(self.get_parameter("robot").value)
         self.robot = load_robot(robot_name)  # raises UnknownRobot with the valid names
         self.executor_kind = str(self.get_parameter("executor").value)
-        if self.executor_kind not in ("multi", "single"):
-            raise KdError(f"parameter executor={self.executor_kind!r}; valid: 'multi', 'single'")
+        if self.executor_kind not in EXECUTORS:
+            raise KdError(f"parameter executor={self.executor_kind!r}; valid: {list(EXECUTORS)}")
         friction = float(self.get_parameter("friction").value)
         cutoff = float(self.get_parameter("lowpass_cutoff_hz").value)
         if not friction > 0.0 or cutoff < 0.0:
@@ -134,9 +137,11 @@ class FeedbackNode(Node):
         self._update_momentum_period(float(self.get_parameter("momentum_rate_hz").value))
         self.sim_time_ns = 0
 
+        # The tick lives on a hidden helper node so it can run in its own executor ("split").
+        self.tick_node = Node("_feedback_tick", context=self.context)
         tick_group = MutuallyExclusiveCallbackGroup()
         service_group = MutuallyExclusiveCallbackGroup()
-        self.command_pub = self.create_publisher(JointTorqueCommand, "/joint_torque_cmd", STATE_QOS)
+        self.command_pub = self.tick_node.create_publisher(JointTorqueCommand, "/joint_torque_cmd", STATE_QOS)
         self.status_pub = self.create_publisher(ControllerStatus, "~/status", STATUS_QOS)
         self.desired_pub = self.create_publisher(TwistStamped, "~/momentum_desired", STATUS_QOS)
         self.measured_pub = self.create_publisher(TwistStamped, "~/momentum_measured", STATUS_QOS)
@@ -417,6 +422,7 @@ def main(args: list[str] | None = None) -> None:
             raise
     finally:
         if node is not None:
+            node.tick_node.destroy_node()
             node.destroy_node()
         rclpy.try_shutdown()
 
