@@ -21,8 +21,8 @@ Cost of the form of Sec. 5.6.1 on the end-effector position p(q) and velocity
     + \tfrac12 \|[p;\dot p](x_N) - x_{goal}\|^2_{W_f}
 
 The quadratic expansion is Gauss-Newton (:math:`\Phi^T W \Phi` with :math:`\Phi = \partial[p;\dot p]/\partial x`;
-the gradient is exact). Noise: additive joint-torque disturbance,
-:math:`C_k = \sqrt{\Delta t}\,[0; M^{-1}(q)]`, :math:`\Omega = \omega I_2` [N^2 m^2 s]; full-state
+the gradient is exact). Noise as in Sec. 5.6.1: additive process noise on the whole state,
+:math:`dx = f dt + d\omega`, so :math:`C_k = \sqrt{\Delta t} I_4` (36), :math:`\Omega = \omega I_4`; full-state
 measurement y = x + γ with per-step covariance :math:`\Gamma = \gamma I_4`; initial estimate
 covariance :math:`\Sigma_0 = \varsigma_0 I_4`.
 """
@@ -43,7 +43,9 @@ FRICTION = np.array([[0.05, 0.025], [0.025, 0.05]])
 def forward_kinematics(q: np.ndarray) -> np.ndarray:
     """End-effector position (2,) [m] of joint angles q (2,) [rad]."""
     l1, l2 = LINK_LENGTHS
-    return np.array([l1 * np.cos(q[0]) + l2 * np.cos(q[0] + q[1]), l1 * np.sin(q[0]) + l2 * np.sin(q[0] + q[1])])
+    return np.array(
+        [l1 * np.cos(q[0]) + l2 * np.cos(q[0] + q[1]), l1 * np.sin(q[0]) + l2 * np.sin(q[0] + q[1])]
+    )
 
 
 def end_effector_jacobian(q: np.ndarray) -> np.ndarray:
@@ -81,7 +83,7 @@ class TwoLinkArmProblem(OptimalControlProblem):
     """The via-point task of Fig. 34 (see the module docstring).
 
     Args:
-        process_noise: omega, joint-torque noise intensity [N^2 m^2 s] (Omega = omega I).
+        process_noise: omega, intensity of the state noise d omega (Omega = omega I_4, per second).
         measurement_noise: gamma, per-step measurement covariance (Gamma = gamma I_4).
         initial_covariance: varsigma_0, initial estimation covariance (Sigma_0 = varsigma_0 I_4).
         duration_sec, dt: horizon [s] and step [s].
@@ -102,12 +104,17 @@ class TwoLinkArmProblem(OptimalControlProblem):
         duration_sec: float = 1.0,
         dt: float = 0.01,
         q_start: tuple[float, float] = (0.3, 1.9),
-        via_configurations: tuple[tuple[float, float], ...] = ((0.55, 1.5), (0.9, 1.75), (1.15, 1.3), (1.5, 1.6)),
+        via_configurations: tuple[tuple[float, float], ...] = (
+            (0.55, 1.5),
+            (0.9, 1.75),
+            (1.15, 1.3),
+            (1.5, 1.6),
+        ),
         via_weight: float = 2e4,
         via_velocity_weight: float = 0.0,
         goal_weight: float = 2e4,
         goal_velocity_weight: float = 2e2,
-        control_weight: float = 1e-2,
+        control_weight: float = 10.0,
     ) -> None:
         for name, value in (("process_noise", process_noise), ("measurement_noise", measurement_noise),
                             ("initial_covariance", initial_covariance)):  # fmt: skip
@@ -173,9 +180,7 @@ class TwoLinkArmProblem(OptimalControlProblem):
         return A, B
 
     def process_noise(self, k: int, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        C = np.zeros((4, 2))
-        C[2:] = np.sqrt(self.dt) * np.linalg.inv(self.mass_matrix(x[:2]))
-        return C, self.omega * np.eye(2)
+        return np.sqrt(self.dt) * np.eye(4), self.omega * np.eye(4)
 
     def measurement_noise(self, k: int, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return np.eye(4), self.gamma * np.eye(4)
@@ -208,7 +213,12 @@ class TwoLinkArmProblem(OptimalControlProblem):
             qx = Phi.T @ target[1] @ e
             Qxx = Phi.T @ target[1] @ Phi
         return CostExpansion(
-            value=self.running_cost(k, x, u), qx=qx, qu=r * u, Qxx=Qxx, Pxu=np.zeros((4, 2)), Ruu=r * np.eye(2)
+            value=self.running_cost(k, x, u),
+            qx=qx,
+            qu=r * u,
+            Qxx=Qxx,
+            Pxu=np.zeros((4, 2)),
+            Ruu=r * np.eye(2),
         )
 
     def final_cost(self, x: np.ndarray) -> float:

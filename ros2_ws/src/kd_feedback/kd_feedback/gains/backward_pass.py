@@ -60,7 +60,7 @@ from kd_feedback.gains.problem import LinearQuadraticModel
 FORMS = ("first_order", "exact")
 
 
-class BreakdownDetected(Exception):  # noqa: N818  (internal signal, converted to RiskSensitiveBreakdown)
+class BreakdownDetected(Exception):
     """Internal: I - sigma M lost positive definiteness at ``knot``; ``sigma_limit`` is admissible there."""
 
     def __init__(self, knot: int, sigma_limit: float) -> None:
@@ -69,7 +69,7 @@ class BreakdownDetected(Exception):  # noqa: N818  (internal signal, converted t
         self.sigma_limit = sigma_limit
 
 
-class NotPositiveDefinite(Exception):  # noqa: N818  (internal signal for the regularization loop)
+class NotPositiveDefinite(Exception):
     """Internal: H + lambda I is not positive definite at ``knot``."""
 
     def __init__(self, knot: int) -> None:
@@ -242,3 +242,54 @@ def _chol_solve(chol: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     import scipy.linalg
 
     return scipy.linalg.cho_solve((chol, True), rhs)
+
+
+def certainty_equivalent_backward_pass(
+    model: LinearQuadraticModel, regularization: float = 0.0
+) -> BackwardPassResult:
+    r"""The sigma = 0, unbounded special case of ``risk_sensitive_backward_pass`` in n dimensions.
+
+    For sigma = 0 the gains of the extended recursion do not depend on the estimator: with
+    :math:`M_k = [I\ I] S_k [I; I]` (sum of the four blocks), :math:`H = R + B^T M B`,
+    :math:`G^x + G^{\hat x} = P^T + B^T M A` and M follows the standard Riccati recursion
+    (separation principle; ``test_gains_risk_sensitive`` checks the equality to 1e-12). This pass
+    runs that recursion directly (O(n^3) instead of O((2n)^3)), with the same regularization.
+    S and s hold M_k and the matching gradient (n-dimensional); ``merit`` is the deterministic
+    cost of the nominal plus :math:`\tfrac12\sum_k \mathrm{tr}(M_{k+1} C_k\Omega_k C_k^T)`.
+    """
+    N, n, m = model.horizon, model.state_dim, model.control_dim
+    S = np.zeros((N + 1, n, n))
+    s = np.zeros((N + 1, n))
+    S[N], s[N] = model.Qxx[N], model.qx[N]
+    l_out = np.zeros((N, m))
+    L_out = np.zeros((N, m, n))
+    H_out = np.zeros((N, m, m))
+    dV = np.zeros(2)
+    merit = float(model.q[N])
+    import scipy.linalg
+
+    for k in range(N - 1, -1, -1):
+        A, B = model.A[k], model.B[k]
+        SB = S[k + 1] @ B
+        H = model.Ruu[k] + B.T @ SB
+        H = 0.5 * (H + H.T)
+        G = model.Pxu[k].T + SB.T @ A
+        g = model.qu[k] + B.T @ s[k + 1]
+        try:
+            chol = scipy.linalg.cho_factor(H + regularization * np.eye(m), lower=True)
+        except np.linalg.LinAlgError as exc:
+            raise NotPositiveDefinite(k) from exc
+        L = -scipy.linalg.cho_solve(chol, G)
+        l = -scipy.linalg.cho_solve(chol, g)
+        Sk = model.Qxx[k] + A.T @ S[k + 1] @ A + L.T @ H @ L + L.T @ G + G.T @ L
+        S[k] = 0.5 * (Sk + Sk.T)
+        s[k] = model.qx[k] + A.T @ s[k + 1] + L.T @ H @ l + L.T @ g + G.T @ l
+        Wp = model.process_factor[k]
+        merit += float(model.q[k]) + 0.5 * float(np.sum(Wp * (S[k + 1] @ Wp)))
+        dV += (float(l @ g), 0.5 * float(l @ H @ l))
+        l_out[k], L_out[k], H_out[k] = l, L, H
+    if not (np.all(np.isfinite(S)) and np.all(np.isfinite(L_out))):
+        raise NotPositiveDefinite(0)
+    return BackwardPassResult(
+        l=l_out, L=L_out, S=S, s=s, H=H_out, free=np.ones((N, m), dtype=bool), dV=dV, merit=merit
+    )

@@ -41,15 +41,34 @@ def compute_estimator_gains(model: LinearQuadraticModel) -> EstimatorPass:
     K = np.zeros((N, n, p))
     Sigma = np.zeros((N + 1, n, n))
     Sigma[0] = model.Sigma0
+    # Absolute floor of the pseudo-inverse: the noise scale of the problem (a covariance that
+    # collapsed to round-off, e.g. after a perfect measurement, must not be inverted).
+    reference = max(
+        float(np.max(np.abs(model.Sigma0))) if n else 0.0,
+        float(np.max(np.abs(model.measurement_factor))) ** 2 if model.measurement_factor.size else 0.0,
+        float(np.max(np.abs(model.process_factor))) ** 2 if model.process_factor.size else 0.0,
+    )
+    floor = 1e-12 * reference if reference > 0.0 else np.inf
     for k in range(N):
         A, F = model.A[k], model.F[k]
         V = model.measurement_factor[k] @ model.measurement_factor[k].T
         alpha = model.process_factor[k] @ model.process_factor[k].T
         S = Sigma[k]
         innovation = F @ S @ F.T + V
-        scale = max(1.0, float(np.max(np.abs(innovation))))
-        K[k] = A @ S @ F.T @ np.linalg.pinv(innovation, rcond=1e-12 * scale, hermitian=True)
+        K[k] = A @ S @ F.T @ _pseudo_inverse(0.5 * (innovation + innovation.T), floor)
         closed = A - K[k] @ F
         nxt = closed @ S @ closed.T + K[k] @ V @ K[k].T + alpha
         Sigma[k + 1] = 0.5 * (nxt + nxt.T)
     return EstimatorPass(K=K, Sigma=Sigma)
+
+
+def _pseudo_inverse(matrix: np.ndarray, floor: float) -> np.ndarray:
+    """Pseudo-inverse of a symmetric PSD matrix ignoring eigenvalues below max(floor, 1e-12 max)."""
+    if matrix.size == 0:
+        return matrix.copy()
+    eigenvalues, eigenvectors = np.linalg.eigh(matrix)
+    cutoff = max(floor, 1e-12 * float(eigenvalues[-1]))
+    keep = eigenvalues > cutoff
+    inverse = np.zeros_like(eigenvalues)
+    inverse[keep] = 1.0 / eigenvalues[keep]
+    return (eigenvectors * inverse) @ eigenvectors.T

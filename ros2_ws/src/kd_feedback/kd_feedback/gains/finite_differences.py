@@ -9,7 +9,9 @@ import numpy as np
 DEFAULT_STEP = 1e-6
 
 
-def jacobian(function: Callable[[np.ndarray], np.ndarray], x: np.ndarray, step: float = DEFAULT_STEP) -> np.ndarray:
+def jacobian(
+    function: Callable[[np.ndarray], np.ndarray], x: np.ndarray, step: float = DEFAULT_STEP
+) -> np.ndarray:
     r"""Central-difference Jacobian :math:`\partial f / \partial x` (rows: outputs, columns: inputs).
 
     :math:`J_{:, i} = (f(x + h e_i) - f(x - h e_i)) / (2 h)`, error :math:`O(h^2)`.
@@ -24,6 +26,8 @@ def jacobian(function: Callable[[np.ndarray], np.ndarray], x: np.ndarray, step: 
     return out
 
 
-def gradient(function: Callable[[np.ndarray], float], x: np.ndarray, step: float = DEFAULT_STEP) -> np.ndarray:
+def gradient(
+    function: Callable[[np.ndarray], float], x: np.ndarray, step: float = DEFAULT_STEP
+) -> np.ndarray:
     """Central-difference gradient of a scalar function."""
     return jacobian(lambda y: np.array([function(y)]), x, step).ravel()

@@ -199,6 +199,16 @@ class OptimalControlProblem:
         qu = np.zeros((N, m))
         Pxu = np.zeros((N, n, m))
         Ruu = np.zeros((N, m, m))
+        cache: dict[tuple[str, bytes], np.ndarray] = {}
+
+        def factor(name: str, matrix: np.ndarray, dim: int) -> np.ndarray:
+            # Most problems use the same covariance at every step: validate and factor it once.
+            value = np.asarray(matrix, dtype=float)
+            key = (name.split(" at step")[0] + str(value.shape), value.tobytes())
+            if key not in cache:
+                cache[key] = covariance_factor(validate_covariance(name, value, dim))
+            return cache[key]
+
         for k in range(N):
             x, u = states[k], controls[k]
             A[k], B[k] = self.dynamics_jacobians(k, x, u)
@@ -206,9 +216,10 @@ class OptimalControlProblem:
             C, Omega = self.process_noise(k, x, u)
             C = np.atleast_2d(np.asarray(C, dtype=float))
             if C.shape[0] != n:
-                raise InvalidPlan(f"process noise matrix C at step {k} has shape {C.shape}, expected ({n}, nw)")
-            Omega = validate_covariance(f"process noise covariance Omega at step {k}", Omega, C.shape[1])
-            pf_list.append(C @ covariance_factor(Omega))
+                raise InvalidPlan(
+                    f"process noise matrix C at step {k} has shape {C.shape}, expected ({n}, nw)"
+                )
+            pf_list.append(C @ factor(f"process noise covariance Omega at step {k}", Omega, C.shape[1]))
             D, Gamma = self.measurement_noise(k, x, u)
             D = np.atleast_2d(np.asarray(D, dtype=float))
             if D.shape[0] != F_list[-1].shape[0]:
@@ -216,8 +227,7 @@ class OptimalControlProblem:
                     f"measurement noise matrix D at step {k} has shape {D.shape}, "
                     f"expected ({F_list[-1].shape[0]}, ng)"
                 )
-            Gamma = validate_covariance(f"measurement noise covariance Gamma at step {k}", Gamma, D.shape[1])
-            mf_list.append(D @ covariance_factor(Gamma))
+            mf_list.append(D @ factor(f"measurement noise covariance Gamma at step {k}", Gamma, D.shape[1]))
             e = self.running_cost_expansion(k, x, u)
             q[k], qx[k], qu[k], Qxx[k], Pxu[k], Ruu[k] = e.value, e.qx, e.qu, e.Qxx, e.Pxu, e.Ruu
         e = self.final_cost_expansion(states[N])

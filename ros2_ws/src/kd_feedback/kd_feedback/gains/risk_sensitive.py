@@ -32,7 +32,7 @@ principle: the sum of the blocks of S follows the standard Riccati recursion).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -42,11 +42,21 @@ from kd_feedback.gains.backward_pass import (
     BackwardPassResult,
     BreakdownDetected,
     NotPositiveDefinite,
+    certainty_equivalent_backward_pass,
     risk_sensitive_backward_pass,
 )
-from kd_feedback.gains.errors import RiskSensitiveBreakdown
+from kd_feedback.gains.errors import InvalidPlan, RiskSensitiveBreakdown
 from kd_feedback.gains.estimator import EstimatorPass, compute_estimator_gains
 from kd_feedback.gains.problem import LinearQuadraticModel, OptimalControlProblem
+
+# A rejected line-search candidate: breakdown, indefinite H, or a numerically broken rollout.
+_CANDIDATE_FAILURES = (
+    BreakdownDetected,
+    NotPositiveDefinite,
+    np.linalg.LinAlgError,
+    FloatingPointError,
+    InvalidPlan,
+)
 
 
 @dataclass(frozen=True)
@@ -63,6 +73,11 @@ class RiskSensitiveSettings:
         line_search: step lengths alpha tried in order.
         breakdown_margin: required smallest eigenvalue of I - sigma M.
         time_limit_sec: wall-clock limit of the iterations (the last accepted iterate is returned).
+        divergence_limit: a line-search candidate with a state entry above this is rejected.
+        warm_start: for sigma != 0, first solve the risk-neutral problem (sigma = 0) and start the
+            risk-sensitive iterations from its solution ("start with a stable control law",
+            Algorithm 2): far from the optimum the value scale, hence the admissible sigma, can be
+            very different, and the iterates of a cold start may cross breakdown regions.
     """
 
     sigma: float = 0.0
@@ -76,6 +91,8 @@ class RiskSensitiveSettings:
     line_search: tuple[float, ...] = (1.0, 0.5, 0.25, 0.1, 0.03, 0.01, 0.003, 0.001)
     breakdown_margin: float = 1e-6
     time_limit_sec: float = 60.0
+    warm_start: bool = True
+    divergence_limit: float = 1e8
 
     def validate(self) -> None:
         if self.form not in FORMS:
@@ -170,7 +187,11 @@ def _evaluate(
 
 
 def _closed_loop_rollout(
-    problem: OptimalControlProblem, states: np.ndarray, controls: np.ndarray, bp: BackwardPassResult, alpha: float
+    problem: OptimalControlProblem,
+    states: np.ndarray,
+    controls: np.ndarray,
+    bp: BackwardPassResult,
+    alpha: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     new_x = np.zeros_like(states)
     new_u = np.zeros_like(controls)
@@ -217,11 +238,18 @@ def solve_risk_sensitive(
     settings = settings or RiskSensitiveSettings()
     settings.validate()
     start = time.perf_counter()
+    if settings.warm_start and settings.sigma != 0.0 and settings.max_iterations > 0:
+        neutral = solve_risk_sensitive(
+            problem, replace(settings, sigma=0.0, warm_start=False), initial_controls=initial_controls
+        )
+        initial_controls = neutral.controls
     controls = problem.clip_controls(
         np.array(problem.initial_controls() if initial_controls is None else initial_controls, dtype=float)
     )
     if controls.shape != (problem.horizon, problem.control_dim):
-        raise ValueError(f"initial controls have shape {controls.shape}, expected {(problem.horizon, problem.control_dim)}")
+        raise ValueError(
+            f"initial controls have shape {controls.shape}, expected {(problem.horizon, problem.control_dim)}"
+        )
     states = problem.rollout(controls)
     lam = settings.regularization_init
     while True:
@@ -230,6 +258,8 @@ def solve_risk_sensitive(
             break
         except BreakdownDetected as exc:
             raise _breakdown_error(problem, states, controls, settings, lam, exc.knot) from None
+        except (np.linalg.LinAlgError, FloatingPointError) as exc:
+            raise SolverFailed(f"linearization of the initial nominal failed: {exc}") from exc
         except NotPositiveDefinite as exc:
             lam = max(settings.regularization_min, lam * settings.regularization_factor)
             if lam > settings.regularization_max:
@@ -240,7 +270,8 @@ def solve_risk_sensitive(
     converged = False
     status = "max_iterations"
     iterations = 0
-    for iterations in range(1, settings.max_iterations + 1):
+    for iteration in range(1, settings.max_iterations + 1):
+        iterations = iteration
         if time.perf_counter() - start > settings.time_limit_sec:
             status = "time_limit"
             break
@@ -253,9 +284,12 @@ def solve_risk_sensitive(
             cand_x, cand_u = _closed_loop_rollout(problem, states, controls, bp, alpha)
             if not (np.all(np.isfinite(cand_x)) and np.all(np.isfinite(cand_u))):
                 continue
+            if np.max(np.abs(cand_x)) > settings.divergence_limit:
+                continue
             try:
-                cand = _evaluate(problem, cand_x, cand_u, settings, lam)
-            except (BreakdownDetected, NotPositiveDefinite):
+                with np.errstate(all="raise"):
+                    cand = _evaluate(problem, cand_x, cand_u, settings, lam)
+            except _CANDIDATE_FAILURES:
                 continue
             if cand[2].merit < bp.merit:
                 accepted = (cand_x, cand_u, cand)
@@ -267,7 +301,7 @@ def solve_risk_sensitive(
                 break
             try:
                 model, estimator, bp = _evaluate(problem, states, controls, settings, lam)
-            except (BreakdownDetected, NotPositiveDefinite):
+            except _CANDIDATE_FAILURES:
                 status = "regularized backward pass failed"
                 break
             continue
@@ -285,7 +319,7 @@ def solve_risk_sensitive(
     if lam != settings.regularization_init or not converged:
         try:
             model, estimator, bp = _evaluate(problem, states, controls, settings, lam)
-        except (BreakdownDetected, NotPositiveDefinite):
+        except _CANDIDATE_FAILURES:
             pass
     return RiskSensitiveResult(
         states=states, controls=controls, L=bp.L, l=bp.l, K=estimator.K, Sigma=estimator.Sigma, S=bp.S,
@@ -293,4 +327,57 @@ def solve_risk_sensitive(
         converged=converged, status=status, regularization=lam,
         solve_time_sec=time.perf_counter() - start, sigma=settings.sigma, form=settings.form,
         merit_history=tuple(history),
+    )  # fmt: skip
+
+
+def risk_sensitive_gains(
+    problem: OptimalControlProblem,
+    states: np.ndarray,
+    controls: np.ndarray,
+    settings: RiskSensitiveSettings | None = None,
+) -> RiskSensitiveResult:
+    """One pass of Algorithm 2 along a given nominal (no re-optimization of the nominal).
+
+    Used for motion plans: the plan is the nominal, the tracking cost is centered on it (so the
+    feedforward l is about zero) and only the time-varying gains are wanted. Linearization,
+    estimator forward pass and backward pass as in ``solve_risk_sensitive``; lambda is raised
+    from ``regularization_init`` only if H + lambda I is indefinite. For sigma = 0 without control
+    bounds the gains do not depend on the estimator (separation principle) and the
+    n-dimensional ``certainty_equivalent_backward_pass`` is used (then ``S`` is n x n).
+
+    Raises:
+        RiskSensitiveBreakdown: with the largest admissible sigma on this nominal.
+        SolverFailed: H + lambda I indefinite up to regularization_max.
+    """
+    settings = settings or RiskSensitiveSettings()
+    settings.validate()
+    start = time.perf_counter()
+    model = problem.linearize(states, controls)
+    estimator = compute_estimator_gains(model)
+    lam = settings.regularization_init
+    fast = settings.sigma == 0.0 and (problem.control_lower is None or problem.control_upper is None)
+    while True:
+        try:
+            if fast:
+                bp = certainty_equivalent_backward_pass(model, lam)
+            else:
+                bp = risk_sensitive_backward_pass(
+                    model, estimator.K, settings.sigma, settings.form, lam, controls,
+                    problem.control_lower, problem.control_upper, settings.breakdown_margin,
+                )  # fmt: skip
+            break
+        except BreakdownDetected as exc:
+            raise _breakdown_error(problem, states, controls, settings, lam, exc.knot) from None
+        except NotPositiveDefinite as exc:
+            lam = max(settings.regularization_min, lam * settings.regularization_factor)
+            if lam > settings.regularization_max:
+                raise SolverFailed(
+                    f"H + lambda I indefinite at knot {exc.knot} up to lambda={settings.regularization_max:g}"
+                ) from None
+    return RiskSensitiveResult(
+        states=np.asarray(states), controls=np.asarray(controls), L=bp.L, l=bp.l, K=estimator.K,
+        Sigma=estimator.Sigma, S=bp.S, free=bp.free, cost=problem.total_cost(states, controls), merit=bp.merit,
+        iterations=0, converged=True, status="gains along the given nominal", regularization=lam,
+        solve_time_sec=time.perf_counter() - start, sigma=settings.sigma, form=settings.form,
+        merit_history=(bp.merit,),
     )  # fmt: skip
