@@ -6,15 +6,13 @@ from kd_planner.kinematics.result import KinematicsReport, KinematicsResult
 from kd_planner.kinematics.settings import KinematicsSettings
 from kd_planner.kinematics.solve import build_kinematic_problem, solve_kinematics
 
-__all__ = sorted(
-    [
-        "KinematicsReport",
-        "KinematicsResult",
-        "KinematicsSettings",
-        "Obstacle",
-        "build_kinematic_problem",
-        "centroidal_from_configurations",
-        "obstacle_from_dict",
-        "solve_kinematics",
-    ]
-)
+__all__ = [
+    "KinematicsReport",
+    "KinematicsResult",
+    "KinematicsSettings",
+    "Obstacle",
+    "build_kinematic_problem",
+    "centroidal_from_configurations",
+    "obstacle_from_dict",
+    "solve_kinematics",
+]

@@ -34,9 +34,7 @@ class ConsensusReport:
     collision_free: bool
 
 
-def effector_clearance(
-    problem: KinematicProblem, positions: np.ndarray, radii: np.ndarray
-) -> np.ndarray:
+def effector_clearance(problem: KinematicProblem, positions: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """(N, E) signed distance of each effector sphere to the nearest obstacle [m]."""
     n, e_count, _ = positions.shape
     out = np.full((n, e_count), np.inf)

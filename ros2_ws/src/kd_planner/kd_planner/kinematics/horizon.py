@@ -12,8 +12,8 @@ then sets q^k_t = q^{k-1}_t (+) alpha dq_t with a backtracking alpha in {1, 1/2,
 on the true (nonlinear) cost; lambda is raised when no alpha decreases the cost.
 Each residual touches at most three consecutive knots (accelerations), so the
 Hessian J^T J is block-banded with bandwidth 2 knots: it is assembled sparse
-(scipy CSC) and solved by proxsuite's sparse backend, whose cost grows
-linearly in N. Iterations stop when the relative cost decrease falls below
+(scipy CSC) and solved by a sparse interior-point method (Clarabel, see
+``solve_sparse_qp``), whose cost grows linearly in N. Iterations stop when the relative cost decrease falls below
 ``horizon_tolerance`` (the sequential convex method of Sec. 4.2.2).
 """
 
@@ -21,8 +21,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import clarabel
 import numpy as np
-import proxsuite
 import scipy.sparse as sp
 
 from kd_planner.kinematics.iterative_ik import project_to_limits
@@ -112,17 +112,30 @@ def _constraints(problem: KinematicProblem, q: np.ndarray) -> tuple[sp.csc_matri
 def solve_sparse_qp(
     H: sp.csc_matrix, g: np.ndarray, C: sp.csc_matrix, lower: np.ndarray, upper: np.ndarray
 ) -> tuple[np.ndarray, bool]:
-    """min 1/2 x^T H x + g^T x s.t. lower <= C x <= upper (proxsuite sparse)."""
+    """min 1/2 x^T H x + g^T x s.t. lower <= C x <= upper, by Clarabel's sparse interior point.
+
+    Why not proxsuite here: on the banded (18) QPs of Talos (2280 variables,
+    265k Hessian non-zeros) proxsuite 0.8's sparse backend did not finish in
+    minutes in our trials, while Clarabel (interior point, as the thesis used
+    for (18)) solves them in about 20 iterations. The dense per-knot QPs of (17)
+    use proxsuite.
+    """
     n = H.shape[0]
-    qp = proxsuite.proxqp.sparse.QP(n, 0, C.shape[0])
-    qp.settings.eps_abs = 1e-8
-    qp.settings.eps_rel = 0.0
-    qp.settings.verbose = False
-    qp.settings.max_iter = 2000
-    qp.init(H, g, None, None, C, lower, upper)
-    qp.solve()
-    ok = qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
-    return np.array(qp.results.x), bool(ok)
+    P = sp.triu(H, format="csc")
+    A = sp.vstack([C, -C]).tocsc()
+    b = np.concatenate([upper, -lower])
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.max_iter = 100
+    solver = clarabel.DefaultSolver(
+        P, np.asarray(g, dtype=float), A, b, [clarabel.NonnegativeConeT(A.shape[0])], settings
+    )
+    solution = solver.solve()
+    ok = str(solution.status) in ("Solved", "AlmostSolved")
+    x = np.array(solution.x) if len(solution.x) == n else np.zeros(n)
+    if not np.all(np.isfinite(x)):
+        return np.zeros(n), False
+    return x, ok
 
 
 def apply_step(problem: KinematicProblem, q: np.ndarray, x: np.ndarray, alpha: float) -> np.ndarray:

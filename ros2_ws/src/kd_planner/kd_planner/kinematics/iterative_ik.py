@@ -25,6 +25,8 @@ import proxsuite
 from kd_planner.kinematics.problem import KinematicProblem
 from kd_planner.kinematics.tasks import integrate
 
+_DEBUG = False
+
 
 @dataclass(frozen=True)
 class IterativeIkReport:
@@ -59,7 +61,9 @@ def project_to_limits(problem: KinematicProblem, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def solve_iterative_ik(problem: KinematicProblem, q_init: np.ndarray | None = None) -> tuple[np.ndarray, IterativeIkReport]:
+def solve_iterative_ik(
+    problem: KinematicProblem, q_init: np.ndarray | None = None
+) -> tuple[np.ndarray, IterativeIkReport]:
     """Problem (17) knot by knot; returns q (N, nq) and the report.
 
     Args:
@@ -96,6 +100,8 @@ def solve_iterative_ik(problem: KinematicProblem, q_init: np.ndarray | None = No
                     continue
                 H += J.T @ J
                 g += J.T @ b.residual
+            if _DEBUG:
+                print(t, k, cost)
             if previous_cost - cost < 1e-10 * max(cost, 1e-12) and k > 0:
                 iterations[t] = k
                 break

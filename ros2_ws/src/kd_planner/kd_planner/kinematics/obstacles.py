@@ -28,8 +28,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from kd_core.errors import InvalidMotion
 from scipy.optimize import minimize
+
+from kd_core.errors import InvalidMotion
 
 
 @dataclass(frozen=True)

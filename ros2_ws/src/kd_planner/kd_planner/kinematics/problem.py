@@ -32,8 +32,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from kd_core.robots import RobotModel
 
+from kd_core.robots import RobotModel
 from kd_planner.kinematics.settings import KinematicsSettings
 from kd_planner.kinematics.swing import STANCE, SWING, EffectorReferences
 from kd_planner.kinematics.tasks import (
@@ -146,7 +146,9 @@ class KinematicProblem:
                 resid = w * (kin.positions[e] - self.consensus_positions[t, e])
                 out.append(ResidualBlock(f"consensus[{e}]", resid, {t: w * kin.J_pos[e]}))
             w = np.sqrt(wp)
-            out.append(ResidualBlock(f"position[{e}]", w * (kin.positions[e] - target), {t: w * kin.J_pos[e]}))
+            out.append(
+                ResidualBlock(f"position[{e}]", w * (kin.positions[e] - target), {t: w * kin.J_pos[e]})
+            )
             if self.flat[e]:
                 wo = np.sqrt(s.weight_contact_orientation if mode == STANCE else s.weight_swing_orientation)
                 R_ref = self._reference_rotations[t, e]
@@ -157,11 +159,17 @@ class KinematicProblem:
         Dr0, Dr1 = difference_jacobians(self.robot, self.q_ref, q[t])
         dpost = configuration_difference(self.robot, self.q_ref, q[t])
         wpost = np.concatenate(
-            [np.zeros(3), np.full(3, np.sqrt(s.weight_base_orientation)), np.full(self.nv - 6, np.sqrt(s.weight_posture))]
+            [
+                np.zeros(3),
+                np.full(3, np.sqrt(s.weight_base_orientation)),
+                np.full(self.nv - 6, np.sqrt(s.weight_posture)),
+            ]
         )
         out.append(ResidualBlock("posture", wpost * dpost, {t: wpost[:, None] * Dr1}))
         # Velocity regularization.
-        wv = np.concatenate([np.full(6, np.sqrt(s.weight_base_velocity)), np.full(self.nv - 6, np.sqrt(s.weight_velocity))])
+        wv = np.concatenate(
+            [np.full(6, np.sqrt(s.weight_base_velocity)), np.full(self.nv - 6, np.sqrt(s.weight_velocity))]
+        )
         out.append(ResidualBlock("velocity", wv * v_t, {k: wv[:, None] * J for k, J in Jv.items()}))
         # Acceleration (17d): a_t = (v_t - v_{t-1}) / Delta_t.
         wa = np.sqrt(s.weight_acceleration)

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from kd_core.robots import RobotModel
 
+from kd_core.robots import RobotModel
 from kd_planner.dynamics.trajectory import CentroidalTrajectory
 
 

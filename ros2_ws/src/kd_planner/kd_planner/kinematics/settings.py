@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from kd_core.errors import InvalidMotion
-
 from kd_planner.kinematics.obstacles import Obstacle, obstacle_from_dict
 
 
@@ -61,9 +60,9 @@ class KinematicsSettings:
         via_points: effector -> list of (t [s], x, y, z [m]) the swing must pass.
     """
 
-    weight_com: float = 1e4
-    weight_lmom: float = 3e1
-    weight_amom: float = 3e1
+    weight_com: float = 1e5
+    weight_lmom: float = 1e2
+    weight_amom: float = 1e2
     weight_contact: float = 1e6
     weight_contact_orientation: float = 1e4
     weight_swing: float = 1e4
@@ -72,7 +71,7 @@ class KinematicsSettings:
     weight_base_orientation: float = 1e0
     weight_velocity: float = 1e-3
     weight_base_velocity: float = 1e-3
-    weight_acceleration: float = 1e-4
+    weight_acceleration: float = 1e-5
     damping: float = 1e-6
     swing_height_m: float = 0.05
     hand_swing_height_m: float = 0.0

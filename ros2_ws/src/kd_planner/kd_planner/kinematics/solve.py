@@ -20,10 +20,10 @@ import time
 
 import numpy as np
 import pinocchio as pin
+
 from kd_core.errors import InfeasibleProblem, InvalidMotion
 from kd_core.plan import ContactPlan
 from kd_core.robots import RobotModel
-
 from kd_planner.dynamics.trajectory import CentroidalTrajectory
 from kd_planner.kinematics.consensus import effector_clearance, solve_consensus
 from kd_planner.kinematics.horizon import solve_horizon
@@ -49,7 +49,9 @@ def _validate(
         if name not in valid:
             raise InvalidMotion(f"unknown effector {name!r} for robot {robot.name!r}; valid: {valid}")
     if q0.shape != (robot.nq,):
-        raise InvalidMotion(f"initial configuration q0 has shape {q0.shape}, robot {robot.name!r} needs ({robot.nq},)")
+        raise InvalidMotion(
+            f"initial configuration q0 has shape {q0.shape}, robot {robot.name!r} needs ({robot.nq},)"
+        )
     if not np.all(np.isfinite(q0)):
         raise InvalidMotion("initial configuration q0 holds NaN or inf")
     if abs(np.linalg.norm(q0[3:7]) - 1.0) > 1e-6:
@@ -89,7 +91,9 @@ def build_kinematic_problem(
     _validate(robot, centroidal, contact_plan, q0)
     v0 = np.zeros(robot.nv) if v0 is None else np.asarray(v0, dtype=float)
     if v0.shape != (robot.nv,):
-        raise InvalidMotion(f"initial velocity v0 has shape {v0.shape}, robot {robot.name!r} needs ({robot.nv},)")
+        raise InvalidMotion(
+            f"initial velocity v0 has shape {v0.shape}, robot {robot.name!r} needs ({robot.nv},)"
+        )
     for name in settings.via_points:
         if name not in robot.effector_names:
             raise InvalidMotion(
@@ -127,7 +131,9 @@ def build_kinematic_problem(
             orientations[:, j] = initial_quats[j]
         elif np.any(bad & active[:, j]):
             k = int(np.argmax(bad & active[:, j]))
-            raise InvalidMotion(f"effector {effectors[j]!r}: contact orientation at knot {k} is not a quaternion")
+            raise InvalidMotion(
+                f"effector {effectors[j]!r}: contact orientation at knot {k} is not a quaternion"
+            )
         else:
             orientations[bad, j] = initial_quats[j]
     heights = np.array(
@@ -137,9 +143,19 @@ def build_kinematic_problem(
         ]
     )
     references = build_effector_references(
-        effectors, times, active, positions, orientations, kin0.positions, initial_quats, heights, settings.via_points
+        effectors,
+        times,
+        active,
+        positions,
+        orientations,
+        kin0.positions,
+        initial_quats,
+        heights,
+        settings.via_points,
     )
-    momentum_des = np.hstack([np.asarray(centroidal.lmom, dtype=float), np.asarray(centroidal.amom, dtype=float)])
+    momentum_des = np.hstack(
+        [np.asarray(centroidal.lmom, dtype=float), np.asarray(centroidal.amom, dtype=float)]
+    )
     return KinematicProblem(
         robot=robot,
         evaluator=evaluator,
@@ -286,7 +302,9 @@ def _finish(
         h[t] = kin.A @ v[t]
     positions, rotations = _forward(problem, q)
     e_count = len(problem.references.effectors)
-    quats = np.array([[_quat_xyzw(rotations[k, e]) for e in range(e_count)] for k in range(n)]).reshape(n, e_count, 4)
+    quats = np.array([[_quat_xyzw(rotations[k, e]) for e in range(e_count)] for k in range(n)]).reshape(
+        n, e_count, 4
+    )
     modes = problem.references.modes
     m = robot.mass
     err = np.linalg.norm(positions - problem.references.positions, axis=2)

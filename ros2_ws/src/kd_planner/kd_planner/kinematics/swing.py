@@ -29,6 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from kd_core.plan import slerp
 
 STANCE = 0
@@ -39,19 +40,19 @@ FREE = 2
 def minimum_jerk(s: np.ndarray | float) -> np.ndarray:
     """sigma(s) = 10 s^3 - 15 s^4 + 6 s^5 on s in [0, 1] (clamped)."""
     s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-    return s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+    return np.asarray(s**3 * (10.0 - 15.0 * s + 6.0 * s**2))
 
 
 def minimum_jerk_derivatives(s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
     """First and second derivatives of ``minimum_jerk`` with respect to s."""
     s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-    return 30.0 * s**2 * (1.0 - s) ** 2, 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
+    return np.asarray(30.0 * s**2 * (1.0 - s) ** 2), np.asarray(60.0 * s * (1.0 - s) * (1.0 - 2.0 * s))
 
 
 def swing_bump(s: np.ndarray | float) -> np.ndarray:
     """beta(s) = 64 s^3 (1 - s)^3: 1 at s = 1/2, zero value/slope/curvature at 0 and 1."""
     s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-    return 64.0 * s**3 * (1.0 - s) ** 3
+    return np.asarray(64.0 * s**3 * (1.0 - s) ** 3)
 
 
 def swing_bump_derivatives(s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
@@ -59,7 +60,7 @@ def swing_bump_derivatives(s: np.ndarray | float) -> tuple[np.ndarray, np.ndarra
     s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
     d1 = 192.0 * s**2 * (1.0 - s) ** 2 * (1.0 - 2.0 * s)
     d2 = 384.0 * s * (1.0 - s) * (1.0 - 5.0 * s + 5.0 * s**2)
-    return d1, d2
+    return np.asarray(d1), np.asarray(d2)
 
 
 def swing_position(
@@ -165,7 +166,9 @@ def build_effector_references(
         # Swings: from q0 to the first contact, then between consecutive contacts.
         legs: list[tuple[int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         if poses and poses[0][0] > 0:
-            legs.append((0, poses[0][0], initial_positions[e], initial_orientations[e], poses[0][2], poses[0][3]))
+            legs.append(
+                (0, poses[0][0], initial_positions[e], initial_orientations[e], poses[0][2], poses[0][3])
+            )
         for (_, b0, p0, r0), (a1, _, p1, r1) in zip(poses, poses[1:]):
             legs.append((b0, a1, p0, r0, p1, r1))
         for k0, k1, p0, r0, p1, r1 in legs:

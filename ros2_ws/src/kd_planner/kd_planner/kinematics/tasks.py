@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+
 from kd_core.robots import RobotModel
 
 
@@ -60,7 +61,9 @@ class KinematicsEvaluator:
         self.frame_ids = [robot.frame_id(e) for e in effectors]
         self.mass = robot.mass
 
-    def evaluate(self, q: np.ndarray, v: np.ndarray | None = None, derivatives: bool = True) -> KnotKinematics:
+    def evaluate(
+        self, q: np.ndarray, v: np.ndarray | None = None, derivatives: bool = True
+    ) -> KnotKinematics:
         """Kinematics at q; ``dh_dq`` at velocity v (zeros if v is None or not ``derivatives``)."""
         model, data = self.model, self.data
         nv = model.nv
@@ -106,10 +109,11 @@ def orientation_error(rotation: np.ndarray, reference: np.ndarray) -> np.ndarray
     return np.array(pin.log3(reference.T @ rotation))
 
 
-def orientation_error_jacobian(rotation: np.ndarray, reference: np.ndarray, J_rot_local: np.ndarray) -> np.ndarray:
+def orientation_error_jacobian(
+    rotation: np.ndarray, reference: np.ndarray, J_rot_local: np.ndarray
+) -> np.ndarray:
     """de/d(dq) = Jlog3(e) J_local^ang, with J_local^ang the (3, nv) local angular Jacobian."""
-    e = orientation_error(rotation, reference)
-    return np.array(pin.Jlog3(e)) @ J_rot_local
+    return np.array(pin.Jlog3(reference.T @ rotation)) @ J_rot_local
 
 
 def configuration_difference(robot: RobotModel, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
