@@ -132,6 +132,22 @@ class _Relaxations:
         return "failed", None, -np.inf
 
 
+def solve_assignment(
+    program: MixedIntegerConicProgram,
+    values: np.ndarray,
+    settings: BranchAndBoundSettings | None = None,
+) -> tuple[np.ndarray | None, float]:
+    """The convex problem with every binary fixed to ``values``: (x, objective), (None, inf) if infeasible."""
+    settings = settings or BranchAndBoundSettings()
+    values = np.round(np.asarray(values, dtype=float))
+    status, x, _ = _Relaxations(program, settings).solve(values, values, settings.time_limit_sec)
+    if status != "solved" or x is None:
+        return None, float("inf")
+    x = x.copy()
+    x[program.binaries] = values
+    return x, program.objective(x)
+
+
 def _round_groups(program: MixedIntegerConicProgram, xb: np.ndarray) -> np.ndarray:
     """Per group, 1 on the largest binary (0 everywhere for an at-most-one group below 1/2)."""
     out = np.zeros_like(xb)

@@ -298,8 +298,9 @@ def build_contact_problem(
 
     Args:
         linearization: previous iterate (iterative and time-varying models); None = first iteration.
-        elastic: add a displacement d_n to every free contact with cost 1e4 ||d_n||^2 (diagnosis
-            of infeasibility: the contact that needs the largest displacement cannot be placed).
+        elastic: let every free contact leave its surface (displacement d_n), its reachability box
+            (slack sigma_n) and its CoM distance limit (slack rho_n), at cost 1e4 (||d||^2 + ||sigma||^2
+            + rho^2); the contact that needs the largest slack is the one that cannot be placed.
         fixed_assignment: free contact -> the only surface index allowed (-1 = none, hands);
             used to evaluate a given surface choice (exhaustive enumeration, tests).
 
@@ -577,8 +578,14 @@ def build_contact_problem(
             B.add_inequality(yaw_expr[n] - yaw_expr[p_ref] - sequence.max_yaw_change)
             B.add_inequality(yaw_expr[p_ref] - yaw_expr[n] - sequence.max_yaw_change)
         else:
-            B.add_inequality(delta - lim.step_max)
-            B.add_inequality(lim.step_min - delta)
+            step_slack: Affine | float = 0.0
+            if elastic:
+                sigma = B.add_variables(f"step_slack[{n}]", 3, lower=0.0)
+                B.add_quadratic_cost(sigma, _ELASTIC_WEIGHT)
+                elastic_terms[n] = elastic_terms[n] + sigma
+                step_slack = sigma
+            B.add_inequality(delta - lim.step_max - step_slack)
+            B.add_inequality(lim.step_min - delta - step_slack)
         B.add_quadratic_cost(delta, weights.step_length)
 
     # --- Timesteps, CoM, momentum -------------------------------------------------------
@@ -687,10 +694,16 @@ def build_contact_problem(
     for n in range(N):
         lim = limits[n]
         o = offsets[contacts[n].effector]
+        reach_radius = Affine.constant([lim.com_distance])
+        if elastic and n in elastic_terms:
+            rho = B.add_variables(f"distance_slack[{n}]", 1, lower=0.0)
+            B.add_quadratic_cost(rho, _ELASTIC_WEIGHT)
+            elastic_terms[n] = elastic_terms[n] + Affine.stack([rho, rho, rho])
+            reach_radius = reach_radius + rho
         for k in active[n]:
             if k == 0 and contacts[n].fixed:
                 continue
-            B.add_second_order_cone(Affine.constant([lim.com_distance]), positions[n] - com[k] - o)
+            B.add_second_order_cone(reach_radius, positions[n] - com[k] - o)
 
     # --- Dynamics -------------------------------------------------------------------------
     dc_terms: dict[tuple[int, int, int], tuple[Affine, Affine]] = {}

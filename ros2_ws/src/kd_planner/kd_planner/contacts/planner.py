@@ -153,9 +153,10 @@ def _diagnose(
     c = sequence.contacts[worst]
     return InfeasibleProblem(
         f"contact #{worst} ({c.effector}, t=[{c.t_start:g}, {c.t_end:g}] s) cannot be placed: no surface "
-        f"choice satisfies reachability, friction, distance and goal constraints; it would have to leave "
-        f"the terrain by {moves[worst]:.3f} m (other contacts: "
-        f"{ {n: round(m, 3) for n, m in moves.items() if n != worst} })",
+        f"choice satisfies reachability, friction, distance and goal constraints; it would need a slack of "
+        f"{moves[worst]:.3f} m (other contacts: "
+        f"{ {n: round(m, 3) for n, m in moves.items() if n != worst} }; the slack is the sum of the "
+        f"surface, reachability and CoM-distance violations)",
         status="infeasible",
     )
 

@@ -19,4 +19,4 @@ contacts:
   - {effector: right_sole, t_start: 0.0, t_end: 0.1, position: [0.0, -0.085, 0.0]}
   - {effector: right_sole, t_start: 0.4, t_end: 1.5}
   - {effector: left_sole, t_start: 0.8, t_end: 1.5}
-settings: {dynamics_model: iterative, iterations: 3, time_step: 0.1}
+settings: {dynamics_model: iterative, iterations: 5, time_step: 0.1}

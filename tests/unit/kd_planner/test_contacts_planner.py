@@ -1,0 +1,347 @@
+"""plan_contacts: optimality, constraint satisfaction, dynamics awareness, errors (thesis Sec. 3.3.2)."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from kd_core import InfeasibleProblem, InvalidMotion, InvalidSurface, Surface, Terrain, load_robot
+from kd_planner.contacts import (
+    ContactPlannerSettings,
+    ContactSequence,
+    ContactSpec,
+    EffectorLimits,
+    Goal,
+    build_contact_problem,
+    load_scenario,
+    plan_contacts,
+)
+from kd_planner.contacts.branch_and_bound import solve_assignment
+from kd_planner.contacts.formulation import GRAVITY, effector_offsets
+
+TALOS_LIMITS = EffectorLimits(
+    step_min=np.array([-0.6, -0.4, -0.2]), step_max=np.array([0.6, 0.4, 0.2]), com_distance=0.3, max_force=2.5
+)
+
+
+def _tile(
+    name: str, x0: float, x1: float, y0: float = -0.5, y1: float = 0.5, z: float = 0.0, mu: float = 0.7
+):
+    return Surface(name, np.array([[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]]), mu)
+
+
+@pytest.fixture(scope="module")
+def talos():
+    return load_robot("talos")
+
+
+def _small_walk(free: int, velocity: float = 0.6) -> tuple[Terrain, ContactSequence]:
+    """Talos on 3-4 tiles: 2 fixed contacts then ``free`` alternating steps (<= 3)."""
+    terrain = Terrain(
+        (
+            _tile("a", -0.6, 0.22),
+            _tile("b", 0.25, 0.5, z=0.02),
+            _tile("c", 0.53, 1.2),
+            _tile("side", 0.0, 0.6, y0=-0.9, y1=-0.55),
+        )
+    )
+    contacts = [
+        ContactSpec("left_sole", 0.0, 0.5, position=np.array([0.0, 0.085, 0.0])),
+        ContactSpec("right_sole", 0.0, 0.1, position=np.array([0.0, -0.085, 0.0])),
+        ContactSpec("right_sole", 0.3, 1.0),
+        ContactSpec("left_sole", 0.7, 1.0),
+        ContactSpec("right_sole", 1.1, 1.2),
+    ][: 2 + free]
+    horizon = max(c.t_end for c in contacts)
+    if free < 3:
+        contacts[-1] = replace(contacts[-1], t_end=horizon)
+    sequence = ContactSequence(
+        tuple(contacts),
+        initial_com=np.array([0.0, 0.0, 0.87]),
+        initial_lmom=np.array([90.27 * velocity, 0.0, 0.0]),
+        default_limits=TALOS_LIMITS,
+        goal=Goal(com=np.array([0.5, 0.0, 0.0]), com_velocity=np.array([0, 0, 0]), axes=np.array([1, 1, 0])),
+    )
+    return terrain, sequence
+
+
+def _enumerate(problem) -> float:
+    """Exhaustive enumeration: one convex problem per assignment of every group."""
+    program = problem.program
+    best = np.inf
+    for choice in itertools.product(*[positions for positions, _ in program.groups]):
+        values = np.zeros(program.binaries.size)
+        values[list(choice)] = 1.0
+        best = min(best, solve_assignment(program, values)[1])
+    return best
+
+
+@pytest.mark.parametrize(
+    ("model", "formulation", "free"),
+    [("none", "hull", 3), ("single_iteration", "hull", 2), ("single_iteration", "big_m", 2)],
+)
+def test_optimum_equals_exhaustive_enumeration(talos, model: str, formulation: str, free: int) -> None:
+    terrain, sequence = _small_walk(free)
+    settings = ContactPlannerSettings(
+        dynamics_model=model, formulation=formulation, time_step=0.1, relative_gap=1e-6, absolute_gap=1e-7
+    )
+    result = plan_contacts(terrain, talos, sequence, settings)
+    problem = build_contact_problem(terrain, talos, sequence, settings)
+    assert sum(len(g) for g, _ in problem.program.groups) <= 4 * free
+    best = _enumerate(problem)
+    assert result.status == "optimal"
+    assert result.objective == pytest.approx(best, rel=1e-5, abs=1e-6)
+    assert result.bound <= result.objective + 1e-9
+
+
+def test_hull_and_big_m_agree_and_hull_bound_is_tighter(talos) -> None:
+    terrain, sequence = _small_walk(2)
+    out = {}
+    for formulation in ("hull", "big_m"):
+        settings = ContactPlannerSettings(dynamics_model="single_iteration", formulation=formulation)
+        problem = build_contact_problem(terrain, talos, sequence, settings)
+        nb = problem.program.binaries.size
+        root = solve_assignment  # noqa: F841 (documentation of intent)
+        from kd_planner.contacts.branch_and_bound import BranchAndBoundSettings, _Relaxations
+
+        relax = _Relaxations(problem.program, BranchAndBoundSettings())
+        _, _, root_bound = relax.solve(np.zeros(nb), np.ones(nb), 10.0)
+        out[formulation] = (plan_contacts(terrain, talos, sequence, settings).objective, root_bound)
+    assert out["hull"][0] == pytest.approx(out["big_m"][0], rel=1e-4)
+    assert out["hull"][1] >= out["big_m"][1] - 1e-7
+
+
+def _check_plan(result, terrain, robot, sequence, settings) -> None:
+    """Membership (13), reachability, friction, force limits, distance and dynamics of a result."""
+    surfaces = {s.name: s for s in terrain.surfaces}
+    offsets = effector_offsets(robot, sequence)
+    for phase in result.contact_plan.phases:
+        assert surfaces[phase.surface].contains(phase.position.tolist(), 1e-6)
+        R = np.array(__import__("pinocchio").Quaternion(*phase.orientation[[3, 0, 1, 2]]).matrix())
+        np.testing.assert_allclose(R[:, 2], surfaces[phase.surface].normal, atol=1e-9)
+    for n, c in enumerate(sequence.contacts):
+        prev = sequence.previous_contact(n)
+        role = robot.effector(c.effector).role
+        if prev is not None and not c.fixed and role == "foot" and settings.reachability == "linear":
+            step = result.positions[n] - result.positions[prev]
+            lim = sequence.limits_of(c.effector)
+            assert np.all(step >= lim.step_min - 1e-6) and np.all(step <= lim.step_max + 1e-6)
+    traj = result.trajectory
+    if traj is None:
+        return
+    m, g = robot.mass, GRAVITY
+    for j, e in enumerate(traj.effectors):
+        for k in range(traj.num_knots):
+            f = traj.forces[k, j]
+            if not traj.contact_active[k, j]:
+                assert np.allclose(f, 0.0)
+                continue
+            phase = result.contact_plan.active_phase(e, traj.times[k])
+            s = surfaces[phase.surface]
+            local = s.rotation.T @ f
+            assert local[2] >= -1e-6 * m * g
+            assert np.all(np.abs(local[:2]) <= s.friction / np.sqrt(2) * local[2] + 1e-5 * m * g)
+            assert local[2] <= sequence.limits_of(e).max_force * m * g * (1 + 1e-6) + 1e-6
+            dist = np.linalg.norm(phase.position - traj.com[k] - offsets[e])
+            assert dist <= sequence.limits_of(e).com_distance + 1e-5
+    # linear momentum and CoM follow (4b) exactly with fixed timings
+    for k in range(1, traj.num_knots):
+        dt = traj.times[k] - traj.times[k - 1]
+        lm = traj.lmom[k - 1] + (m * np.array([0, 0, -g]) + traj.forces[k].sum(axis=0)) * dt
+        np.testing.assert_allclose(traj.lmom[k], lm, atol=1e-4 * m)
+        np.testing.assert_allclose(traj.com[k], traj.com[k - 1] + traj.lmom[k] / m * dt, atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def push():
+    sc = load_scenario("push_recovery")
+    robot = load_robot(sc.robot)
+    kinematic = plan_contacts(sc.terrain, robot, sc.sequence, replace(sc.settings, dynamics_model="none"))
+    dynamic = plan_contacts(sc.terrain, robot, sc.sequence, sc.settings)
+    return sc, robot, kinematic, dynamic
+
+
+def test_push_recovery_dynamics_picks_the_next_tile(push) -> None:
+    sc, robot, kinematic, dynamic = push
+    assert sc.settings.dynamics_model == "iterative"
+    free = range(sc.sequence.num_fixed, len(sc.sequence.contacts))
+    assert [kinematic.surfaces[n] for n in free] == ["tile_a", "tile_a"]
+    assert [dynamic.surfaces[n] for n in free] == ["tile_b", "tile_b"]
+    # capture point x + v / omega of the initial state lies on tile_b; the steps go beyond it
+    omega = np.sqrt(GRAVITY / sc.sequence.initial_com[2])
+    capture = sc.sequence.initial_com[0] + sc.sequence.initial_lmom[0] / robot.mass / omega
+    assert min(dynamic.positions[n][0] for n in free) >= capture - 0.05
+    assert dynamic.status == "optimal" and kinematic.status == "optimal"
+    _check_plan(dynamic, sc.terrain, robot, sc.sequence, sc.settings)
+    _check_plan(kinematic, sc.terrain, robot, sc.sequence, sc.settings)
+    # the recovered robot comes to rest
+    assert np.linalg.norm(dynamic.lmom[-1] / robot.mass) < 0.1
+
+
+def test_push_recovery_kinematic_choice_is_worse_under_the_dynamics_model(push) -> None:
+    """Forcing the kinematic planner's surfaces on the iterative model costs more (and needs
+    the whole torque budget of the relaxation: a larger (12a) residual)."""
+    sc, robot, kinematic, dynamic = push
+    forced = tuple(
+        c if c.fixed else replace(c, surface=kinematic.surfaces[n])
+        for n, c in enumerate(sc.sequence.contacts)
+    )
+    result = plan_contacts(sc.terrain, robot, replace(sc.sequence, contacts=forced), sc.settings)
+    assert result.surfaces == kinematic.surfaces
+    assert result.objective > 1.2 * dynamic.objective
+    assert result.dynamics_residual > dynamic.dynamics_residual
+
+
+def test_gap_landing_dynamics_lands_beyond_the_gap(talos) -> None:
+    sc = load_scenario("gap_crossing")
+    robot = load_robot(sc.robot)
+    kinematic = plan_contacts(sc.terrain, robot, sc.sequence, replace(sc.settings, dynamics_model="none"))
+    dynamic = plan_contacts(sc.terrain, robot, sc.sequence, sc.settings)
+    assert set(kinematic.surfaces) == {"takeoff"}
+    assert set(dynamic.surfaces) == {"landing"}
+    _check_plan(dynamic, sc.terrain, robot, sc.sequence, sc.settings)
+    # The kinematic footholds are dynamically infeasible: with those exact positions fixed, the
+    # ballistic CoM is out of reach at touch-down.
+    fixed = tuple(
+        replace(c, position=kinematic.positions[n], surface=kinematic.surfaces[n])
+        for n, c in enumerate(sc.sequence.contacts)
+    )
+    pinned = replace(sc.sequence, contacts=fixed[:-1] + (replace(fixed[-1], position=None),))
+    with pytest.raises(InfeasibleProblem):
+        plan_contacts(sc.terrain, robot, pinned, sc.settings)
+    # ... while they are fine for the kinematic model
+    assert (
+        plan_contacts(sc.terrain, robot, pinned, replace(sc.settings, dynamics_model="none")).status
+        == "optimal"
+    )
+
+
+def test_hand_without_surface_carries_no_force(talos) -> None:
+    terrain = Terrain(
+        (
+            _tile("floor", -0.5, 1.0),
+            Surface(
+                "rail", np.array([[-0.3, 0.44, 0.8], [1.2, 0.44, 0.8], [1.2, 0.48, 0.8], [-0.3, 0.48, 0.8]])
+            ),
+        )
+    )
+    contacts = (
+        ContactSpec("left_sole", 0.0, 1.0, position=np.array([0.0, 0.085, 0.0])),
+        ContactSpec("right_sole", 0.0, 0.2, position=np.array([0.0, -0.085, 0.0])),
+        ContactSpec("left_hand", 0.1, 0.9),
+        ContactSpec("right_hand", 0.1, 0.9),
+        ContactSpec("right_sole", 0.5, 1.0),
+    )
+    sequence = ContactSequence(
+        contacts,
+        initial_com=np.array([0.0, 0.0, 0.87]),
+        default_limits=TALOS_LIMITS,
+        limits={
+            "left_hand": EffectorLimits(com_distance=0.35, max_force=0.5),
+            "right_hand": EffectorLimits(com_distance=0.35, max_force=0.5),
+        },
+        goal=Goal(com=np.array([0.2, 0.0, 0.0]), axes=np.array([1, 1, 0])),
+    )
+    settings = ContactPlannerSettings(dynamics_model="single_iteration", time_step=0.1)
+    result = plan_contacts(terrain, talos, sequence, settings)
+    assert result.surfaces[3] == ""  # the right hand cannot reach the rail on the left
+    assert result.surfaces[2] in ("rail", "")
+    assert "right_hand" not in result.contact_plan.effectors()
+    traj = result.trajectory
+    assert traj is not None
+    j = traj.effectors.index("right_hand")
+    assert np.all(traj.forces[:, j] == 0.0)
+    assert not traj.contact_active[:, j].any()
+    _check_plan(result, terrain, talos, sequence, settings)
+
+
+def test_soc_reachability_with_yaw_sectors(talos) -> None:
+    terrain, sequence = _small_walk(2, velocity=0.0)
+    circles = ((np.array([0.0, 0.0]), 0.45),)
+    sequence = replace(sequence, default_limits=replace(TALOS_LIMITS, circles=circles))
+    settings = ContactPlannerSettings(dynamics_model="none", reachability="soc", yaw_sectors=4)
+    result = plan_contacts(terrain, talos, sequence, settings)
+    assert result.status == "optimal"
+    lo, hi = sequence.yaw_range
+    for n in range(2, 4):
+        prev = sequence.previous_contact(n)
+        assert np.linalg.norm((result.positions[n] - result.positions[prev])[:2]) <= 0.45 + 1e-6
+        assert lo - 1e-9 <= result.yaws[n] <= hi + 1e-9
+    _check_plan(result, terrain, talos, sequence, settings)
+
+
+def test_time_varying_model_retimes_and_keeps_order(talos) -> None:
+    terrain, sequence = _small_walk(2)
+    settings = ContactPlannerSettings(dynamics_model="time_varying", iterations=2, time_step=0.1)
+    result = plan_contacts(terrain, talos, sequence, settings)
+    steps = np.diff(result.times)
+    assert np.all(steps >= 0.05 - 1e-9) and np.all(steps <= 0.15 + 1e-9)
+    for phase in result.contact_plan.phases:
+        assert phase.t_end > phase.t_start
+    result.contact_plan.validate(talos.effector_names)
+    assert result.iterations >= 2
+
+
+def test_no_reachable_surface_names_the_contact(talos) -> None:
+    terrain, sequence = _small_walk(2)
+    far = Terrain((_tile("a", -0.6, 0.22), _tile("far", 3.0, 4.0)))
+    with pytest.raises(InfeasibleProblem, match=r"contact #3 \(left_sole.*cannot be placed"):
+        plan_contacts(
+            far,
+            talos,
+            replace(
+                sequence,
+                contacts=sequence.contacts[:2]
+                + (sequence.contacts[2],)
+                + (replace(sequence.contacts[3], surface="far"),),
+            ),
+            ContactPlannerSettings(dynamics_model="none"),
+        )
+
+
+def test_unreachable_goal_names_a_contact(talos) -> None:
+    terrain, sequence = _small_walk(2)
+    goal = Goal(com=np.array([2.5, 0.0, 0.0]), com_tolerance=0.05, axes=np.array([1, 1, 0]))
+    with pytest.raises(InfeasibleProblem, match=r"contact #\d \((left|right)_sole.*cannot be placed"):
+        plan_contacts(
+            terrain, talos, replace(sequence, goal=goal), ContactPlannerSettings(dynamics_model="none")
+        )
+
+
+def test_limits_give_a_flagged_incumbent(talos) -> None:
+    sc = load_scenario("slope_down")
+    robot = load_robot(sc.robot)
+    settings = replace(sc.settings, dynamics_model="none", node_limit=12)
+    result = plan_contacts(sc.terrain, robot, sc.sequence, settings)
+    assert result.status == "node_limit"
+    assert result.nodes == 12
+    assert np.isfinite(result.objective) and result.bound <= result.objective
+    assert result.gap == pytest.approx((result.objective - result.bound) / max(1, abs(result.objective)))
+    assert len(result.contact_plan.phases) == len(sc.sequence.contacts)
+
+
+def test_bad_inputs(talos) -> None:
+    terrain, sequence = _small_walk(2)
+    settings = ContactPlannerSettings(dynamics_model="none")
+    with pytest.raises(InvalidSurface, match="no surfaces"):
+        plan_contacts(Terrain(()), talos, sequence, settings)
+    with pytest.raises(InvalidSurface, match="not a convex polygon"):
+        Surface("l", np.array([[0, 0, 0], [1, 0, 0], [0.2, 0.2, 0], [0, 1, 0]], dtype=float))
+    with pytest.raises(InvalidMotion, match="must be the first ones"):
+        ContactSequence((sequence.contacts[2], sequence.contacts[0]), initial_com=np.array([0, 0, 0.87]))
+    with pytest.raises(InvalidMotion, match="no effector 'left_foot'"):
+        bad = (replace(sequence.contacts[0], effector="left_foot"),) + sequence.contacts[1:]
+        plan_contacts(terrain, talos, replace(sequence, contacts=bad), settings)
+    with pytest.raises(InvalidMotion, match="lies on no terrain surface"):
+        bad = (replace(sequence.contacts[0], position=np.array([0.0, 3.0, 0.0])),) + sequence.contacts[1:]
+        plan_contacts(terrain, talos, replace(sequence, contacts=bad), settings)
+    with pytest.raises(InvalidMotion, match="overlap"):
+        ContactSequence(
+            (sequence.contacts[0], replace(sequence.contacts[0], position=None, t_start=0.2)),
+            initial_com=np.array([0, 0, 0.87]),
+        )
+    with pytest.raises(InvalidMotion, match="dynamics_model='quasi_static'"):
+        ContactPlannerSettings(dynamics_model="quasi_static")
