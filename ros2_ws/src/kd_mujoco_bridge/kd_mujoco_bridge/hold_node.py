@@ -16,6 +16,7 @@ Run: ``python -m kd_mujoco_bridge.hold_node --ros-args -p robot:=talos``.
 
 from __future__ import annotations
 
+import time
 from array import array
 from typing import Any
 
@@ -29,6 +30,7 @@ from sensor_msgs.msg import JointState
 
 from kd_core.robots import load_robot
 from kd_msgs.msg import JointTorqueCommand
+from kd_mujoco_bridge.fast_io import SubscriptionPoller
 from kd_mujoco_bridge.posture_hold import PostureHold
 
 QOS = QoSProfile(
@@ -56,8 +58,10 @@ class PostureHoldNode(Node):
         self.controller = PostureHold.for_robot(self.robot, posture_configuration(self.robot, posture))
         self.stop_after_ns = int(float(self.get_parameter("stop_after_sec").value) * 1e9)
         self.publisher = self.create_publisher(JointTorqueCommand, "/joint_torque_cmd", QOS)
-        self.create_subscription(JointState, "/joint_states", self.on_joints, QOS)
-        self.create_subscription(Odometry, "/base_state", self.on_base, QOS)
+        self.subscriptions_fast = [
+            self.create_subscription(JointState, "/joint_states", self.on_joints, QOS),
+            self.create_subscription(Odometry, "/base_state", self.on_base, QOS),
+        ]
         self.joints: JointState | None = None
         self.base: Odometry | None = None
         self.last_tick_ns = -1
@@ -100,6 +104,19 @@ class PostureHoldNode(Node):
         self.publisher.publish(self.command)
 
 
+def run(node: PostureHoldNode, executor: SingleThreadedExecutor) -> None:
+    """Take state messages with a ``SubscriptionPoller``; spin the executor (parameters) every 0.1 s."""
+    poller = SubscriptionPoller(node.context, node.subscriptions_fast)
+    next_spin = 0.0
+    while node.context.ok():
+        if poller.wait(0.05):
+            poller.dispatch()
+        now = time.monotonic()
+        if now >= next_spin:
+            executor.spin_once(timeout_sec=0.0)
+            next_spin = now + 0.1
+
+
 def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node: PostureHoldNode | None = None
@@ -107,7 +124,7 @@ def main(args: list[str] | None = None) -> None:
         node = PostureHoldNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        run(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:

@@ -64,6 +64,7 @@ from kd_core.robots import RobotModel, load_robot, robot_names
 from kd_core.terrain import Terrain
 from kd_msgs.msg import BridgeStatus, ContactWrenches, JointTorqueCommand
 from kd_msgs.srv import ApplyWrench, ResetSimulation
+from kd_mujoco_bridge.fast_io import SubscriptionPoller
 from kd_mujoco_bridge.posture_hold import default_gains
 from kd_mujoco_bridge.safety import CommandGate
 from kd_mujoco_bridge.simulator import Simulator
@@ -79,6 +80,7 @@ STATUS_QOS = QoSProfile(
     reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
 )
 _PUBLISHER_CHECK_SEC = 0.1
+_SERVICE_PERIOD_SEC = 0.01
 
 
 def load_terrain_file(path: str) -> Terrain | None:
@@ -218,6 +220,7 @@ class MujocoBridge(Node):
         self._contact_msg.effectors = list(self.robot.effector_names)
         self._status_wall = time.monotonic()
         self._status_sim_ns = 0
+        self._listened = {"clock": True, "base": True, "contacts": True, "joints": True}
         self.get_logger().info(
             f"mujoco_bridge: robot={robot_name} mode={mode} terrain="
             f"{'floor plane' if terrain is None else terrain.names()} nq={self.robot.nq}"
@@ -344,12 +347,32 @@ class MujocoBridge(Node):
         return response
 
     # ------------------------------------------------------------------ publishing
+    def _refresh_subscriber_counts(self) -> None:
+        """Which state topics have subscribers (a publish to nobody is skipped; checked every 0.1 s)."""
+        self._listened = {
+            "clock": self.clock_pub.get_subscription_count() > 0,
+            "base": self.base_pub.get_subscription_count() > 0,
+            "contacts": self.contact_pub.get_subscription_count() > 0,
+            "joints": self.joint_pub.get_subscription_count() > 0,
+        }
+
     def publish_state(self) -> None:
+        """Publish /clock, /base_state, /contact_wrenches, /joint_states (this order) for sim time t."""
         q, v = self.simulator.state()
         t = self.time_ns
-        self._clock_msg.clock.sec = t // 1_000_000_000
-        self._clock_msg.clock.nanosec = t % 1_000_000_000
-        self.clock_pub.publish(self._clock_msg)
+        listened = self._listened
+        if listened["clock"]:
+            self._clock_msg.clock.sec = t // 1_000_000_000
+            self._clock_msg.clock.nanosec = t % 1_000_000_000
+            self.clock_pub.publish(self._clock_msg)
+        if listened["base"]:
+            self._publish_base(q, v, t)
+        if listened["contacts"]:
+            self._publish_contacts(t)
+        if listened["joints"]:
+            self._publish_joints(q, v, t)
+
+    def _publish_base(self, q: np.ndarray, v: np.ndarray, t: int) -> None:
 
         base = self._base_msg
         _stamp(base.header.stamp, t)
@@ -362,6 +385,7 @@ class MujocoBridge(Node):
         twist.angular.x, twist.angular.y, twist.angular.z = float(v[3]), float(v[4]), float(v[5])
         self.base_pub.publish(base)
 
+    def _publish_contacts(self, t: int) -> None:
         contacts = self._contact_msg
         _stamp(contacts.header.stamp, t)
         wrenches, flags = [], []
@@ -377,6 +401,7 @@ class MujocoBridge(Node):
         contacts.in_contact = flags
         self.contact_pub.publish(contacts)
 
+    def _publish_joints(self, q: np.ndarray, v: np.ndarray, t: int) -> None:
         joints = self._joint_msg
         _stamp(joints.header.stamp, t)
         joints.position = _doubles(q[7:])
@@ -417,9 +442,17 @@ class MujocoBridge(Node):
         self.steps += 1
 
     def run(self, executor: SingleThreadedExecutor) -> None:
-        """The stepping loop (see the module docstring); returns when rclpy shuts down."""
+        """The stepping loop (see the module docstring); returns when rclpy shuts down.
+
+        Commands are taken by a ``SubscriptionPoller`` (``fast_io``) that
+        blocks on the command subscription only; the executor, which serves
+        ``~/reset``, ``~/apply_wrench`` and parameter requests, is spun every
+        ``_SERVICE_PERIOD_SEC`` of wall time and whenever the loop waits anyway.
+        """
         context = self.context
+        poller = SubscriptionPoller(context, [self.command_sub])
         next_publisher_check = 0.0
+        next_service = 0.0
         has_controller = False
         pace_origin_wall = time.monotonic()
         pace_origin_ns = self.time_ns
@@ -431,17 +464,19 @@ class MujocoBridge(Node):
                 if controller_now != has_controller:
                     pace_origin_wall, pace_origin_ns = now, self.time_ns
                 has_controller = controller_now
+                self._refresh_subscriber_counts()
                 next_publisher_check = now + _PUBLISHER_CHECK_SEC
             self.state_changed = False
             self.publish_state()
-            paced = self.mode == "realtime" or not has_controller
-            if paced:
+            if self.mode == "realtime" or not has_controller:
                 target = pace_origin_wall + (self.time_ns + self.dt_ns - pace_origin_ns) * 1e-9
-                while context.ok() and not self.state_changed:
+                while context.ok():
                     remaining = target - time.monotonic()
                     if remaining <= 0.0:
                         break
-                    executor.spin_once(timeout_sec=remaining)
+                    if poller.wait(remaining):
+                        poller.dispatch()
+                poller.dispatch()
                 if time.monotonic() - target > 0.1:  # fell far behind: do not try to catch up
                     pace_origin_wall, pace_origin_ns = time.monotonic(), self.time_ns
             else:
@@ -450,12 +485,20 @@ class MujocoBridge(Node):
                     remaining = deadline - time.monotonic()
                     if remaining <= 0.0:
                         break
-                    executor.spin_once(timeout_sec=remaining)
+                    if poller.wait(min(remaining, _SERVICE_PERIOD_SEC)):
+                        poller.dispatch()
+                    elif time.monotonic() >= next_service:
+                        executor.spin_once(timeout_sec=0.0)
+                        next_service = time.monotonic() + _SERVICE_PERIOD_SEC
+            now = time.monotonic()
+            if now >= next_service:
+                executor.spin_once(timeout_sec=0.0)  # services and parameter requests
+                next_service = now + _SERVICE_PERIOD_SEC
             if now >= next_status:
-                self.publish_status(time.monotonic())
+                self.publish_status(now)
                 next_status = now + self.status_period_sec
             if self.state_changed or not context.ok():
-                continue  # a reset happened while waiting: publish the new state first
+                continue  # a reset happened: publish the new state before stepping
             self.step_once()
 
 

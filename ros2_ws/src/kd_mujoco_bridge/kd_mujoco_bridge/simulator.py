@@ -57,6 +57,18 @@ class ContactWrench:
         return iter((self.force, self.torque, self.in_contact))
 
 
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (k, 3) arrays (np.cross costs ~30 us of overhead per call)."""
+    return np.stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ],
+        axis=1,
+    )
+
+
 @dataclass
 class _Push:
     body_id: int
@@ -102,6 +114,9 @@ class Simulator:
         for index, name in enumerate(self._effector_names):
             for gid in self.bridge_model.effectors[name].geom_ids:
                 self._geom_effector[gid] = index
+        self._effector_sites = np.array(
+            [self.bridge_model.effectors[name].site_id for name in self._effector_names], dtype=int
+        )
         self._pushes: list[_Push] = []
         self._last_torque = np.zeros(self.robot.num_joints)
 
@@ -227,26 +242,29 @@ class Simulator:
         forces = np.zeros((len(names), 3))
         torques = np.zeros((len(names), 3))
         touching = np.zeros(len(names), dtype=bool)
-        site_pos = self.data.site_xpos
-        local = np.zeros(6)
-        for i in range(self.data.ncon):
-            contact = self.data.contact[i]
-            g1, g2 = int(contact.geom1), int(contact.geom2)
-            e1, e2 = self._geom_effector[g1], self._geom_effector[g2]
-            if e1 < 0 and e2 < 0:
-                continue
-            mujoco.mj_contactForce(self.model, self.data, i, local)
-            frame = contact.frame.reshape(3, 3)
-            force = frame.T @ local[0:3]
-            torque = frame.T @ local[3:6]
-            for index, sign in ((e2, 1.0), (e1, -1.0)):
-                if index < 0:
+        ncon = int(self.data.ncon)
+        if ncon:
+            contacts = self.data.contact
+            owners = self._geom_effector[contacts.geom[:ncon]]  # (ncon, 2) effector index or -1
+            rows = np.flatnonzero(np.any(owners >= 0, axis=1))
+            local = np.zeros((rows.size, 6))
+            for k, i in enumerate(rows):
+                mujoco.mj_contactForce(self.model, self.data, int(i), local[k])
+            frames = contacts.frame[rows].reshape(-1, 3, 3)  # rows of each frame: n, t1, t2
+            force = np.einsum("kij,ki->kj", frames, local[:, 0:3])  # C^T f
+            torque = np.einsum("kij,ki->kj", frames, local[:, 3:6])
+            points = contacts.pos[rows]
+            for side, sign in ((1, 1.0), (0, -1.0)):  # force on geom2 is +f, on geom1 is -f
+                index = owners[rows, side]
+                mine = index >= 0
+                if not np.any(mine):
                     continue
-                origin = site_pos[self.bridge_model.effectors[names[index]].site_id]
-                f = sign * force
-                forces[index] += f
-                torques[index] += sign * torque + np.cross(contact.pos - origin, f)
-                touching[index] = True
+                effector = index[mine]
+                f = sign * force[mine]
+                lever = points[mine] - self.data.site_xpos[self._effector_sites[effector]]
+                np.add.at(forces, effector, f)
+                np.add.at(torques, effector, sign * torque[mine] + _cross_rows(lever, f))
+                touching[effector] = True
         return {
             name: ContactWrench(forces[k].copy(), torques[k].copy(), bool(touching[k]))
             for k, name in enumerate(names)
