@@ -56,7 +56,7 @@ import numpy as np
 import pinocchio as pin
 
 from kd_core.errors import InvalidPlan, KdError
-from kd_core.plan import FeedbackGains, MotionPlan
+from kd_core.plan import FeedbackGains, MotionPlan, PlanSample, slerp
 from kd_core.robots import RobotModel
 from kd_feedback.hid import Contact, DynamicsState, HidSettings, HidSolution, HierarchicalInverseDynamics
 
@@ -240,6 +240,15 @@ def validate_execution(plan: MotionPlan, gains: FeedbackGains | None, robot: Rob
             )
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """3-vector cross product (np.cross costs ~10x more for one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _norm(x: np.ndarray) -> float:
+    return math.sqrt(float(x @ x))
+
+
 def _rotation(quaternion: np.ndarray) -> np.ndarray:
     x, y, z, w = quaternion
     return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
@@ -262,6 +271,57 @@ class _PlanData:
         self.half_sizes = [robot.effector(e).half_size for e in plan.effectors]
         self.friction = friction
         self.surfaces = {s.name: s for s in plan.terrain.surfaces} if plan.terrain is not None else {}
+        # contact intervals per effector (same semantics as ContactPlan.is_active)
+        self.intervals = [
+            np.array([(p.t_start, p.t_end) for p in plan.contact_plan.phases_of(e)]).reshape(-1, 2)
+            for e in plan.effectors
+        ]
+        self.flat = [k == "flat" for k in self.kinds]
+
+    def sample(self, t: float) -> PlanSample:
+        """``MotionPlan.sample(t)`` (same interpolation rules), with less Python per call."""
+        plan = self.plan
+        times = plan.times
+        n = times.shape[0]
+        if t <= times[0]:
+            i, s = 0, 0.0
+        elif t >= times[-1]:
+            i, s = n - 2, 1.0
+        else:
+            i = int(np.searchsorted(times, t, side="right")) - 1
+            s = float((t - times[i]) / (times[i + 1] - times[i]))
+        j = i + 1
+        r = 1.0 - s
+        orientations = plan.effector_orientations[i].copy()
+        for k, flat in enumerate(self.flat):
+            if flat:
+                orientations[k] = slerp(plan.effector_orientations[i, k], plan.effector_orientations[j, k], s)
+        if plan.contact_plan.phases:
+            active = np.array(
+                [
+                    bool(np.any((iv[:, 0] <= t) & (t <= iv[:, 1]))) if iv.size else False
+                    for iv in self.intervals
+                ]
+            )
+        else:
+            active = plan.contact_active[i if s < 0.5 else j].copy()
+        q = r * plan.q[i] + s * plan.q[j]
+        q[3:7] = slerp(plan.q[i, 3:7], plan.q[j, 3:7], s)
+        return PlanSample(
+            t=float(t),
+            com=r * plan.com[i] + s * plan.com[j],
+            lmom=r * plan.lmom[i] + s * plan.lmom[j],
+            amom=r * plan.amom[i] + s * plan.amom[j],
+            forces=r * plan.forces[i] + s * plan.forces[j],
+            torques=r * plan.torques[i] + s * plan.torques[j],
+            cops=r * plan.cops[i] + s * plan.cops[j],
+            effector_positions=r * plan.effector_positions[i] + s * plan.effector_positions[j],
+            effector_orientations=orientations,
+            contact_active=active,
+            q=q,
+            v=r * plan.v[i] + s * plan.v[j],
+            a=r * plan.a[i] + s * plan.a[j],
+        )
 
     def contact_frame(self, index: int, t: float, orientation: np.ndarray) -> tuple[np.ndarray, float]:
         """Contact frame rotation (column 2 = normal) and friction of effector ``index`` at t."""
@@ -384,10 +444,7 @@ class Controller:
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             raise KdError("state holds NaN or inf")
         t = float(measured.t)
-        if (
-            self._last_base is not None
-            and np.linalg.norm(q[:3] - self._last_base) > self.settings.jump_position
-        ):
+        if self._last_base is not None and _norm(q[:3] - self._last_base) > self.settings.jump_position:
             if self.mode == "balance":
                 self._balance = None  # state jumped (e.g. reset): re-capture
                 self.last_message = "state jump detected; balance re-captured"
@@ -474,7 +531,7 @@ class Controller:
     def _execute_references(self, tau_p: float, measured: MeasuredState):  # type: ignore[no-untyped-def]
         assert self.plan is not None and self._plan_data is not None
         plan, data, st, s = self.plan, self._plan_data, self.state, self.settings
-        sample = plan.sample(tau_p)
+        sample = data.sample(tau_p)
         n_e = len(plan.effectors)
         com, h = st.com, st.h
         dh = np.concatenate([com - sample.com, h[:3] - sample.lmom, h[3:] - sample.amom])
@@ -485,7 +542,7 @@ class Controller:
         k_rate = np.zeros(3)
         for j in np.flatnonzero(active):
             e = int(j)
-            k_rate += np.cross(sample.cops[e] - sample.com, sample.forces[e]) + sample.torques[e]
+            k_rate += _cross(sample.cops[e] - sample.com, sample.forces[e]) + sample.torques[e]
         hdot_plan = np.concatenate([self.mass * GRAVITY + f_sum, k_rate])
         wrench_ff = self._lowpass("wrench", wrench_plan)
         hdot_ff = self._lowpass("hdot", hdot_plan)
@@ -527,7 +584,7 @@ class Controller:
                 f = wrench_ref[6 * e : 6 * e + 3]
                 if kind == "flat":
                     offset = sample.cops[e] - st.placement(name).translation
-                    torque = wrench_ref[6 * e + 3 : 6 * e + 6] + np.cross(offset, f)
+                    torque = wrench_ref[6 * e + 3 : 6 * e + 6] + _cross(offset, f)
                     stance_wrench.append(np.concatenate([f, torque]))
                 else:
                     stance_wrench.append(f)
@@ -552,11 +609,7 @@ class Controller:
         self.hid.base_orientation.set_reference(R_plan, R_plan @ sample.v[3:6], R_plan @ a_ff[3:6])
         self.hid.posture.set_reference(sample.q[7:], sample.v[6:], a_ff[6:], correction)
         h_des = np.concatenate([sample.lmom, sample.amom])
-        errors = (
-            float(np.linalg.norm(dh[:3])),
-            float(np.linalg.norm(dh[3:6])),
-            float(np.linalg.norm(dh[6:9])),
-        )
+        errors = (_norm(dh[:3]), _norm(dh[3:6]), _norm(dh[6:9]))
         return contacts_tuple, tuple(swing), h_des, h.copy(), errors
 
     def _reuse_contacts(self, contacts: tuple[Contact, ...]) -> tuple[Contact, ...]:
@@ -627,7 +680,7 @@ class Controller:
         self.hid.force.set_reference(b["wrench"])
         self.hid.base_orientation.set_reference(b["rotation"], np.zeros(3), np.zeros(3))
         self.hid.posture.set_reference(b["q"], np.zeros(self.n), np.zeros(self.n))
-        errors = (float(np.linalg.norm(dr)), float(np.linalg.norm(h[:3])), float(np.linalg.norm(h[3:])))
+        errors = (_norm(dr), _norm(h[:3]), _norm(h[3:]))
         return b["contacts"], (), np.zeros(6), h.copy(), errors
 
 

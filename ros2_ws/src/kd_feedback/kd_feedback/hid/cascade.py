@@ -40,6 +40,7 @@ from the actuated rows: τ = M_a q̈ + n_a − J_{c,a}ᵀ λ.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -401,10 +402,13 @@ class HierarchicalInverseDynamics:
             violation = max(self._violation(problem, A0, b0, x), 0.0)
             if success and violation > s.failure_violation:
                 success, status = False, f"hard rows violated by {violation:.3g}"
-        stance_residual = float(np.linalg.norm(layout.Jc @ x[:nv] - stance_target)) if layout.n_force else 0.0
-        momentum_residual = float(
-            np.linalg.norm((state.A @ x[:nv] + state.dA_v - self.momentum.reference) / self.mass)
-        )
+        if layout.n_force:
+            r1 = layout.Jc @ x[:nv] - stance_target
+            stance_residual = math.sqrt(float(r1 @ r1))
+        else:
+            stance_residual = 0.0
+        r2 = state.A @ x[:nv] + state.dA_v - self.momentum.reference
+        momentum_residual = math.sqrt(float(r2 @ r2)) / self.mass
         limit = self.torque_limits.tau_max
         torque_saturated = bool(np.any(np.abs(tau) >= limit * (1.0 - s.saturation_tolerance)))
         saturated = (
