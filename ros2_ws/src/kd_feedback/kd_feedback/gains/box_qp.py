@@ -46,9 +46,17 @@ def solve_box_qp(
     x = np.clip(np.array(results.x), lower, upper)
     if not np.all(np.isfinite(x)) or not status.endswith("PROXQP_SOLVED"):
         raise SolverFailed(f"box QP: proxsuite returned status {status}", status=status)
-    grad = H @ x + g
-    span = np.maximum(1.0, np.abs(upper - lower))
-    at_lower = x <= lower + 1e-7 * span
-    at_upper = x >= upper - 1e-7 * span
-    clamped = (at_lower & (grad > 0.0)) | (at_upper & (grad < 0.0))
-    return BoxQpResult(x=x, free=~clamped)
+    # Active set from the multipliers (z < 0 at the lower bound, z > 0 at the upper one in
+    # proxsuite's convention), snapped to the bound; the free controls are then re-solved
+    # exactly given the clamped ones.
+    z = np.array(results.z)
+    scale = 1e-9 * (1.0 + float(np.max(np.abs(g))))
+    at_lower = (z < -scale) | ((x <= lower + 1e-9) & (H @ x + g > 0.0))
+    at_upper = ((z > scale) | ((x >= upper - 1e-9) & (H @ x + g < 0.0))) & ~at_lower
+    x = np.where(at_lower, lower, np.where(at_upper, upper, x))
+    free = ~(at_lower | at_upper)
+    if np.any(free):
+        clamped = ~free
+        rhs = g[free] + H[np.ix_(free, clamped)] @ x[clamped]
+        x[free] = np.clip(-np.linalg.solve(H[np.ix_(free, free)], rhs), lower[free], upper[free])
+    return BoxQpResult(x=x, free=free)
