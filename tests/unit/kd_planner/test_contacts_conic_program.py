@@ -44,6 +44,10 @@ def test_builder_objective_and_constraints_are_those_declared() -> None:
     xv, tv = point[:3], point[3]
     expected = 2.5 * np.sum((xv - target) ** 2) + 0.3 * tv
     assert prog.objective(point) == pytest.approx(expected, rel=1e-12, abs=1e-12)
+    # the sum-of-squares form handed to SCIP is the same objective
+    assert prog.F is not None and prog.g is not None and prog.q_linear is not None
+    squares = float(np.sum((prog.F @ point + prog.g) ** 2) + prog.q_linear @ point + prog.c_linear)
+    assert squares == pytest.approx(expected, rel=1e-12, abs=1e-12)
     # A feasible point has zero violation, an infeasible one the amount of its worst row.
     feasible = np.array([0.4, 0.6, 1.0, 5.0, 1.0, 0.0])
     assert prog.max_violation(feasible) == pytest.approx(0.0, abs=1e-12)

@@ -150,6 +150,9 @@ class MixedIntegerConicProgram:
         binary_upper_rows, binary_lower_rows: (nb,) rows of ``x_i <= hi`` and ``-x_i <= -lo``.
         groups: lists of positions in ``binaries`` whose sum is 1 (``exact``) or <= 1.
         names: (n,) variable names (for debugging and the SCIP peer).
+        F, g, q_linear, c_linear: the same objective as a sum of squares,
+            ||F x + g||^2 + q_linear^T x + c_linear (P = 2 F^T F), for solvers that want
+            convexity spelled out (SCIP).
     """
 
     P: sp.csc_matrix
@@ -163,6 +166,10 @@ class MixedIntegerConicProgram:
     binary_lower_rows: np.ndarray
     groups: list[tuple[list[int], bool]]
     names: list[str] = field(default_factory=list)
+    F: sp.csr_matrix | None = None
+    g: np.ndarray | None = None
+    q_linear: np.ndarray | None = None
+    c_linear: float = 0.0
 
     @property
     def num_variables(self) -> int:
@@ -334,11 +341,27 @@ class ConicProgramBuilder:
                         p_cols.append(k2)
                         p_vals.append(2.0 * w * v1 * v2)  # P = 2 w M^T M (objective is 1/2 x^T P x)
                 c0 += w * c * c
+        f_rows: list[int] = []
+        f_cols: list[int] = []
+        f_vals: list[float] = []
+        g: list[float] = []
+        for expr, w in self._quad:
+            sw = float(np.sqrt(w))
+            for r, c in zip(expr.rows, expr.const):
+                for k, v in r.items():
+                    f_rows.append(len(g))
+                    f_cols.append(k)
+                    f_vals.append(sw * v)
+                g.append(sw * c)
+        q_linear = np.zeros(n)
+        c_linear = 0.0
         for expr, w in self._lin:
             for r, c in zip(expr.rows, expr.const):
                 for k, v in r.items():
                     q[k] += w * v
+                    q_linear[k] += w * v
                 c0 += w * c
+                c_linear += w * c
         P = sp.coo_matrix((p_vals, (p_rows, p_cols)), shape=(n, n)).tocsc()
         P = sp.triu(P, format="csc")
         P.sum_duplicates()
@@ -355,4 +378,8 @@ class ConicProgramBuilder:
             binary_lower_rows=bound_rows_lower[binaries] if binaries.size else np.zeros(0, dtype=int),
             groups=[(list(g), e) for g, e in self.groups],
             names=list(self.names),
+            F=sp.csr_matrix((f_vals, (f_rows, f_cols)), shape=(len(g), n)),
+            g=np.array(g),
+            q_linear=q_linear,
+            c_linear=c_linear,
         )

@@ -292,6 +292,9 @@ def _assemble(
             "binaries": int(prog.binaries.size),
             "cones": sum(1 for kind, _ in prog.cones if kind == "soc"),
         },
+        last_solve_sec=bb.solve_sec,
+        last_nodes=bb.nodes,
+        program=prog,
     )
 
 

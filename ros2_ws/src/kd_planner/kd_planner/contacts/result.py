@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kd_core.plan import ContactPlan
+from kd_planner.contacts.conic_program import MixedIntegerConicProgram
 from kd_planner.dynamics.trajectory import CentroidalTrajectory
 
 
@@ -31,6 +32,8 @@ class ContactPlanResult:
             its forces with the exact cross products (0 for ``none``; per unit mass).
         trajectory: the dynamics model's centroidal trajectory (None for ``none``).
         problem_size: variables, rows, binaries, cones of the last program.
+        last_solve_sec, last_nodes: branch and bound of the last iteration alone.
+        program: the last mixed-integer program (what a peer solver is given in benchmarks).
     """
 
     contact_plan: ContactPlan
@@ -53,6 +56,9 @@ class ContactPlanResult:
     dynamics_residual: float = 0.0
     trajectory: CentroidalTrajectory | None = None
     problem_size: dict[str, int] = field(default_factory=dict)
+    last_solve_sec: float = 0.0
+    last_nodes: int = 0
+    program: MixedIntegerConicProgram | None = field(default=None, repr=False, compare=False)
 
     @property
     def chosen_surfaces(self) -> tuple[str, ...]:
