@@ -532,6 +532,7 @@ def _parse_dynamics(s: _Section, robot: RobotModel, horizon: float) -> DynamicsS
             "phase1_iterations", min(d.phase1_iterations, max_iterations), lo=1, hi=max_iterations
         ),
         tolerance=s.number("tolerance", d.tolerance, lo=0.0, hi=1.0, lo_open=True),
+        objective_tolerance=s.number("objective_tolerance", d.objective_tolerance, lo=0.0, hi=1.0),
         time_limit_sec=s.number("time_limit_sec", d.time_limit_sec, lo=0.0, hi=3600.0, lo_open=True),
         trust_region_sigma0=s.number(
             "trust_region_sigma0", d.trust_region_sigma0, lo=0.0, hi=1e3, lo_open=True

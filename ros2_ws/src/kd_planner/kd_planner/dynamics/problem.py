@@ -87,6 +87,7 @@ class _Group:
     build: Callable[[IterationState], Affine]
     dynamic: bool
     soc_dims: list[int] = field(default_factory=list)
+    tag: str = ""
     block: int = -1
     row0: int = 0
     size: int = 0
@@ -306,9 +307,10 @@ class DynamicsProblem:
         return dc.scaled(alpha) + first.scaled(1.0 - alpha)
 
     # ------------------------------------------------------------------ constraints
-    def _add(self, cone: str, build: Callable[[IterationState], Affine], dynamic: bool = False,
+    def _add(self, tag: str, cone: str, build: Callable[[IterationState], Affine], dynamic: bool = False,
              soc_dims: list[int] | None = None) -> None:  # fmt: skip
-        self.groups.append(_Group(cone, build, dynamic, soc_dims or []))
+        """A constraint group s = M x + c in ``cone``; ``tag`` says which part of (4) it is."""
+        self.groups.append(_Group(cone, build, dynamic, soc_dims or [], tag=tag))
 
     def _dynamics_rows(self, state: IterationState) -> Affine:
         """(4b) as 9N equality rows ordered (r, l, k) x (t, i)."""
@@ -357,9 +359,9 @@ class DynamicsProblem:
         s = self.settings
         N, dt = self.N, self.dt
         J = len(self.phases)
-        self._add("zero", self._dynamics_rows, dynamic=self.time_opt)
+        self._add("dynamics", "zero", self._dynamics_rows, dynamic=self.time_opt)
         for terms in self.bilinear:
-            self._add("zero", self._linearization_builder(terms), dynamic=True)
+            self._add("heuristic", "zero", self._linearization_builder(terms), dynamic=True)
             is_time = terms is not self.cross
 
             def sigma_rows(st: IterationState, t: BilinearTerms = terms, is_time: bool = is_time) -> Affine:
@@ -369,19 +371,19 @@ class DynamicsProblem:
                     np.full(2 * t.m, sigma)
                 )
 
-            self._add("nonneg", sigma_rows, dynamic=True)
+            self._add("heuristic", "nonneg", sigma_rows, dynamic=True)
             cones = terms.cones()
-            self._add("soc", _fixed(cones), soc_dims=[terms.d + 2] * (2 * terms.m))
+            self._add("dc_cone", "soc", _fixed(cones), soc_dims=[terms.d + 2] * (2 * terms.m))
         # (4e) contact locations
         if s.contact_optimization:
             eq_rows, ineq_rows = self._membership()
             if eq_rows.size:
-                self._add("zero", _fixed(eq_rows))
+                self._add("membership", "zero", _fixed(eq_rows))
             if ineq_rows.size:
-                self._add("nonneg", _fixed(ineq_rows))
+                self._add("membership", "nonneg", _fixed(ineq_rows))
         elif J:
             fixed = Affine.variables(self.p.ravel()) - Affine.constant(self.p_nominal.ravel())
-            self._add("zero", _fixed(fixed))
+            self._add("fixed_contacts", "zero", _fixed(fixed))
         # (4f) timesteps
         if self.time_opt:
             assert self.delta is not None
@@ -390,10 +392,10 @@ class DynamicsProblem:
                 [Affine.variables(self.delta) - Affine.constant(np.full(N, lo)),
                  Affine.constant(np.full(N, hi)) - Affine.variables(self.delta)]
             )  # fmt: skip
-            self._add("nonneg", _fixed(box))
+            self._add("timestep_bounds", "nonneg", _fixed(box))
             if self.spec.fixed_duration:
                 total = Affine(np.zeros(N, dtype=np.int64), self.delta, np.ones(N), np.array([-float(N)]))
-                self._add("zero", _fixed(total))
+                self._add("duration", "zero", _fixed(total))
             delta = self.delta
 
             def trust(st: IterationState) -> Affine:
@@ -403,14 +405,14 @@ class DynamicsProblem:
                      Affine.constant(st.rho + dv) - Affine.variables(delta)]
                 )  # fmt: skip
 
-            self._add("nonneg", trust, dynamic=True)
+            self._add("time_trust_region", "nonneg", trust, dynamic=True)
         # (4g) CoP box
         fp = self.flat_pairs
         if fp.size:
             half = self.half_size[self.pair_e[fp]] * s.cop_box_scale  # (F, 2)
             zv = Affine.variables(self.z.ravel())
             box = Affine.stack([Affine.constant(half.ravel()) - zv, Affine.constant(half.ravel()) + zv])
-            self._add("nonneg", _fixed(box))
+            self._add("cop_box", "nonneg", _fixed(box))
         # (4i) friction cones
         A_ = self.n_pairs
         if A_:
@@ -428,16 +430,16 @@ class DynamicsProblem:
                 cone = Affine.stack([nf.scaled(mu), t1, t2])
                 order = np.arange(3 * A_).reshape(3, A_).T.ravel()  # cone-contiguous
                 cone = cone.take(order)
-                self._add("soc", _fixed(cone), soc_dims=[3] * A_)
+                self._add("friction", "soc", _fixed(cone), soc_dims=[3] * A_)
             else:
                 m2 = mu / np.sqrt(2.0)
                 pyramid = Affine.stack(
                     [nf.scaled(m2) - t1, nf.scaled(m2) + t1, nf.scaled(m2) - t2, nf.scaled(m2) + t2, nf]
                 )
-                self._add("nonneg", _fixed(pyramid))
+                self._add("friction", "nonneg", _fixed(pyramid))
             if s.max_normal_force > 0.0:
                 cap = Affine.constant(np.full(A_, s.max_normal_force)) - nf
-                self._add("nonneg", _fixed(cap))
+                self._add("normal_force", "nonneg", _fixed(cap))
         # (4h) effector - CoM distance
         limits_l = np.array([s.distance_limit(e) or 0.0 for e in self.effectors])
         sel = np.nonzero(limits_l[self.pair_e] > 0.0)[0] if A_ else np.zeros(0, dtype=np.int64)
@@ -450,9 +452,9 @@ class DynamicsProblem:
             order = np.concatenate([np.arange(sel.size)[:, None], sel.size + 3 * np.arange(sel.size)[:, None]
                                     + np.arange(3)[None]], axis=1).ravel()  # fmt: skip
             cone = cone.take(order)
-            self._add("soc", _fixed(cone), soc_dims=[4] * sel.size)
+            self._add("distance", "soc", _fixed(cone), soc_dims=[4] * sel.size)
         if limits is not None:
-            self._add("nonneg", self._torque_builder(limits), dynamic=True)
+            self._add("torque_limits", "nonneg", self._torque_builder(limits), dynamic=True)
 
     @staticmethod
     def _linearization_builder(terms: BilinearTerms) -> Callable[[IterationState], Affine]:
@@ -628,10 +630,20 @@ class DynamicsProblem:
         P_task = (2.0 * (M.T @ W @ M)).tocsc()
         self.q_task = 2.0 * (M.T @ (self.cost_weights * self.cost_terms.const))
         self.c_task = float(np.sum(self.cost_weights * self.cost_terms.const**2))
+        # Tie-breaker: w * (a_bar - lin(p)) = -w * eps >= 0, the height above the supporting
+        # hyperplane; at x_val = 0 it is w * a_bar (push the relaxation to its boundary), later it
+        # adds the relaxation gap plus the tiny proximal term w ||p - p_val||^2, without biasing
+        # the factors' magnitudes (a plain w * (a_bar + b_bar) would penalize 2 w (|a|^2 + |b|^2)).
+        # Time terms under their first-order model (phase 2, initial relaxation) get no
+        # tie-breaker: their auxiliary variables are then unused and must not bias the factors.
         self.q_relax = np.zeros(n)
-        for t in self.bilinear:
-            self.q_relax[t.a_bar] = w.relaxation
-            self.q_relax[t.b_bar] = w.relaxation
+        self.q_relax[self.cross.eps_a] = -w.relaxation
+        self.q_relax[self.cross.eps_b] = -w.relaxation
+        self.q_relax_time = np.zeros(n)
+        for t in self.time_terms:
+            self.q_relax_time[t.eps_a] = -w.relaxation
+            self.q_relax_time[t.eps_b] = -w.relaxation
+        self.time_mode = "dc"
         self.eps_cross = np.concatenate([self.cross.eps_a, self.cross.eps_b])
         self.eps_time = np.concatenate(
             [np.concatenate([t.eps_a, t.eps_b]) for t in self.time_terms] + [np.zeros(0, dtype=np.int64)]
@@ -672,6 +684,7 @@ class DynamicsProblem:
         self.n_rows = row
         self.A_assembler.finalize(row, self.layout.n)
         self.b = np.concatenate(consts) if consts else np.zeros(0)
+        self.time_mode = state.time_mode
         self.cones = []
         for cone in ("zero", "nonneg"):
             size = sum(g.size for g in self.groups if g.cone == cone)
@@ -693,6 +706,7 @@ class DynamicsProblem:
                 self.A_assembler.set_values(g.block, -expr.vals)
                 self.b[g.row0 : g.row0 + g.size] = expr.const
         self._set_eta(state)
+        self.time_mode = state.time_mode
 
     def _set_eta(self, state: IterationState) -> None:
         """Soft-constraint cost eta eps^2 (time terms only under their DC model)."""
@@ -709,7 +723,8 @@ class DynamicsProblem:
         return self.A_assembler.csc()
 
     def q(self) -> np.ndarray:
-        return self.q_task + self.q_relax
+        q = self.q_task + self.q_relax
+        return q + self.q_relax_time if self.time_mode == "dc" else q
 
     # ------------------------------------------------------------------ values
     def complete_auxiliary(self, x: np.ndarray) -> np.ndarray:

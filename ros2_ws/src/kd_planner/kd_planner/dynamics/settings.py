@@ -31,8 +31,9 @@ class DynamicsWeights:
         cop: regularization of the CoP offset z [m] from the sole centre; torque: of tau_hat.
         time: regularization of (delta - 1), i.e. of timesteps away from the nominal dt.
         contact_location: pull of optimized contact locations toward the file's nominal ones [m].
-        relaxation: linear cost on the auxiliary variables a_bar + b_bar of (11), a tie-breaker
-            that drives the convex relaxation towards the boundary of (11a) (kept small).
+        relaxation: linear cost on a_bar - lin(p) (the height of the auxiliary variables of (11)
+            above their supporting hyperplane), a tie-breaker that drives the convex relaxation
+            towards the boundary of (11a) (kept small).
     """
 
     com_final: float = 1.0e3
@@ -84,6 +85,8 @@ class DynamicsSettings:
         max_iterations: total sequential convex iterations (both phases).
         phase1_iterations: at most this many iterations of phase 1 (full quadratic approximation).
         tolerance: convergence threshold on the residual e of (12a) (normalized units).
+        objective_tolerance: convergence also needs the relative change of the cost (4a) between
+            the last two iterations to be at most this.
         time_limit_sec: wall-clock budget of one solve; the best iterate is returned when it runs out.
         trust_region_sigma0, trust_region_decay: sigma_i = sigma0 * decay^i (trust region).
         soft_eta_phase1, soft_eta_phase2: eta of the soft-constraint cost per phase, in [1e4, 1e6].
@@ -105,6 +108,7 @@ class DynamicsSettings:
     max_iterations: int = 30
     phase1_iterations: int = 10
     tolerance: float = 1.0e-4
+    objective_tolerance: float = 1.0e-2
     time_limit_sec: float = 30.0
     trust_region_sigma0: float = 0.01
     trust_region_decay: float = 0.3

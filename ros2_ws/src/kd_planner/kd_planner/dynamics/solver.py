@@ -22,7 +22,11 @@ Algorithm:
    residual is below 100 x tolerance. Without time optimization the two phases
    differ only in eta.
 4. After each iteration the residual e (12a) against the integrated sequence
-   (12) is computed; stop when e <= tolerance ("converged"), when e has not
+   (12) is computed; stop when e <= tolerance and the cost (4a) changed by at
+   most ``objective_tolerance`` (relative) since the previous iteration
+   ("converged": feasible and settled; the residual alone would stop at the
+   first feasible iterate, often the relaxation of iteration 0, whose cost the
+   tie-breaker biases), when e has not
    decreased by ``min_improvement`` (relative) for 3 iterations in the last
    phase ("insufficient_improvement"), at ``max_iterations`` or at the time
    limit. The iterate with the lowest residual is returned.
@@ -62,8 +66,11 @@ class DynamicsReport:
 
     Attributes:
         status: "converged" | "insufficient_improvement" | "max_iterations" | "time_limit".
-        iterations: total convex solves; iterations_per_phase: (initial relaxation + phase 1, phase 2).
-        residual_history: e (12a) after each iteration; residual: e of the returned iterate;
+        iterations: total convex solves; iterations_per_phase: (phase 1, phase 2), where phase 1
+            includes, with time optimization, the ``iterations_nominal_time`` iterations at the
+            nominal timesteps that precede it.
+        residual_history: e (12a) after each iteration; objective_history: cost (4a) after each;
+        residual: e of the returned iterate;
         residual_components: (e_r, e_l, e_k) of the returned iterate.
         objective: cost (4a) of the returned iterate (heuristic terms excluded).
         solve_sec: wall time of the whole solve (assembly included); sec_per_iteration: mean
@@ -75,7 +82,9 @@ class DynamicsReport:
     status: str
     iterations: int
     iterations_per_phase: tuple[int, int]
+    iterations_nominal_time: int
     residual_history: tuple[float, ...]
+    objective_history: tuple[float, ...]
     residual: float
     residual_components: tuple[float, float, float]
     objective: float
@@ -173,17 +182,23 @@ def solve_dynamics(
     else:
         x_val = problem.initial_state().x_val
         iteration0 = 0
-    phase = 1
-    phase_count = [0, 0]
+    # Stages: 0 = nominal timesteps (time optimization only: the cross products of (4c)-(4d)
+    # are converged first with delta frozen), 1 = phase 1 (full quadratic approximation),
+    # 2 = phase 2 (first-order time terms). Without time optimization, stage 2 only changes eta.
+    stage = 0 if s.time_optimization else 1
+    stage_count = [0, 0, 0]
+    stage_iter = 0  # iterations in the current stage (sigma and rho schedules restart per stage)
+    last_stage = 2 if (s.time_optimization or s.heuristic == "soft_constraint") else 1
     history: list[float] = []
+    objectives: list[float] = []
     statuses: list[str] = []
     best: tuple[float, np.ndarray, tuple[float, float, float]] | None = None
     status = "max_iterations"
     stall = 0
     best_e = np.inf
+    best_objective = np.inf
     iter_times: list[float] = []
-    last_phase = 2 if (s.time_optimization or s.heuristic == "soft_constraint") else 1
-    phase2_iter = 0
+    sigma_scale = 1.0
     iteration = iteration0
     while len(history) < s.max_iterations:
         elapsed = time.perf_counter() - start
@@ -191,18 +206,25 @@ def solve_dynamics(
             status = "time_limit"
             break
         t_iter = time.perf_counter()
+        k = stage_iter + (1 if iteration0 == 1 or stage > 0 or not s.time_optimization else 0)
         if s.heuristic == "trust_region":
-            sigma = _FREE if iteration == 0 else trust_region_sigma(iteration, s.trust_region_sigma0,
-                                                                    s.trust_region_decay)  # fmt: skip
+            # sigma = sigma_0 c^k in each stage, scaled by the enlargements infeasible steps needed
+            sigma = (
+                _FREE
+                if iteration == 0
+                else sigma_scale * trust_region_sigma(max(k, 1), s.trust_region_sigma0, s.trust_region_decay)
+            )
             eta = 0.0
         else:
             sigma = _FREE
-            eta = soft_constraint_eta(iteration, phase, s.soft_eta_phase1, s.soft_eta_phase2)
-        rho = _FREE if phase == 1 else s.time_trust_region * s.trust_region_decay**phase2_iter
-        time_mode = "dc" if phase == 1 else "first_order"
-        if iteration == 0 and s.time_optimization:
-            # Initial relaxation at the nominal timesteps (first-order time terms, delta frozen).
+            eta = soft_constraint_eta(iteration, 2 if stage == 2 else 1, s.soft_eta_phase1, s.soft_eta_phase2)
+        if stage == 0:
             time_mode, rho = "first_order", _NOMINAL_RHO
+        elif stage == 1:
+            time_mode, rho = "dc", _FREE
+        else:
+            time_mode = "first_order"
+            rho = sigma_scale * s.time_trust_region * s.trust_region_decay**stage_iter
         state = IterationState(x_val, time_mode, sigma, rho, eta)
         retries = 0
         while True:
@@ -212,6 +234,12 @@ def solve_dynamics(
                 sol_status not in _INFEASIBLE and np.all(np.isfinite(x)) and iteration > iteration0
             ):
                 break
+            if sol_status in _INFEASIBLE and iteration == 0 and stage == 0:
+                # The nominal timing admits no motion: relax the time products as well (the
+                # thesis's first iteration) and let time optimization look for one.
+                stage = 1
+                state = IterationState(x_val, "dc", _FREE, _FREE, 0.0)
+                continue
             if sol_status in _INFEASIBLE and iteration == 0:
                 raise InfeasibleProblem(
                     f"{spec.source}: the convex relaxation of problem (4) is infeasible (Clarabel: "
@@ -222,7 +250,9 @@ def solve_dynamics(
             if s.heuristic == "trust_region" and sol_status in _INFEASIBLE and retries < SIGMA_RETRIES:
                 retries += 1
                 state.sigma *= SIGMA_RETRY_FACTOR
-                state.rho *= SIGMA_RETRY_FACTOR
+                if stage == 2:
+                    state.rho *= SIGMA_RETRY_FACTOR
+                sigma_scale *= SIGMA_RETRY_FACTOR
                 continue
             if sol_status in _INFEASIBLE:
                 raise InfeasibleProblem(
@@ -240,29 +270,42 @@ def solve_dynamics(
             break
         traj = problem.trajectory(x)
         res = dynamics_residual(traj, ext_f, ext_t)
+        objective = problem.task_objective(x)
         history.append(res.value)
-        phase_count[phase - 1] += 1
+        objectives.append(objective)
+        stage_count[stage] += 1
         iter_times.append(time.perf_counter() - t_iter)
-        if best is None or res.value <= best[0]:
+        if best is None or res.value <= best[0] or (res.value <= s.tolerance and stage >= 1):
             best = (res.value, x, (res.com, res.lmom, res.amom))
-        if res.value <= s.tolerance and (iteration >= 1 or not s.time_optimization):
+        settled = len(objectives) >= 2 and abs(
+            objectives[-1] - objectives[-2]
+        ) <= s.objective_tolerance * max(1.0, abs(objectives[-1]))
+        feasible = res.value <= s.tolerance
+        # the cost no longer decreases although the iterate is feasible: as good as settled
+        if feasible and stage >= 1:
+            if objective > (1.0 - s.min_improvement) * best_objective:
+                stall += 1
+            best_objective = min(best_objective, objective)
+        if feasible and stage >= 1 and (settled or stall >= 3):
             status = "converged"
             break
-        # insufficient improvement in the last phase
-        if phase == last_phase:
-            if res.value > (1.0 - s.min_improvement) * best_e:
-                stall += 1
-            else:
-                stall = 0
+        if stage == last_stage and not feasible:
+            stall = stall + 1 if res.value > (1.0 - s.min_improvement) * best_e else 0
             best_e = min(best_e, res.value)
             if stall >= 3:
                 status = "insufficient_improvement"
                 break
-        if phase == 1 and last_phase == 2 and iteration >= 1:
-            if phase_count[0] >= s.phase1_iterations or res.value <= 100.0 * s.tolerance:
-                phase = 2
-        elif phase == 2:
-            phase2_iter += 1
+        if stage < last_stage:
+            limit = s.phase1_iterations
+            if stage_iter + 1 >= limit or (res.value <= 100.0 * s.tolerance and settled):
+                stage += 1
+                stage_iter = 0
+                stall = 0
+                best_objective = np.inf
+            else:
+                stage_iter += 1
+        else:
+            stage_iter += 1
         x_val = x
         iteration += 1
     if best is None:
@@ -275,8 +318,10 @@ def solve_dynamics(
     report = DynamicsReport(
         status=status,
         iterations=len(history),
-        iterations_per_phase=(phase_count[0], phase_count[1]),
+        iterations_per_phase=(stage_count[0] + stage_count[1], stage_count[2]),
+        iterations_nominal_time=stage_count[0],
         residual_history=tuple(history),
+        objective_history=tuple(objectives),
         residual=e,
         residual_components=components,
         objective=problem.task_objective(x_best),

@@ -5,7 +5,9 @@ Q(p_val) + grad Q(p_val) . (p - p_val) >= a_bar - sigma, with sigma shrinking as
 sigma_i = sigma_0 c^i (Sec. 3.2.0.3). The first iteration has no support
 constraint (the whole relaxed convex set). When a support constraint empties
 the feasible set (the limitation noted in Sec. 3.5.0.2), sigma is enlarged
-and the iteration repeated.
+(x SIGMA_RETRY_FACTOR, at most SIGMA_RETRIES times) and the iteration
+repeated; the enlargement is kept for the following iterations (the adaptive
+sigma of Sec. 3.5.0.2), which then keep shrinking it by c.
 """
 
 from __future__ import annotations
