@@ -5,8 +5,12 @@ export KD_ROOT="$_KD_ROOT"
 export VIRTUAL_ENV="$_KD_ROOT/.venv"
 case ":$PATH:" in *":$VIRTUAL_ENV/bin:"*) ;; *) export PATH="$VIRTUAL_ENV/bin:$PATH" ;; esac
 if [ -f "$_KD_ROOT/ros2_ws/install/setup.bash" ]; then
+  # colcon's scripts read unset variables: relax `set -u` while sourcing them.
+  case $- in *u*) _kd_nounset=1; set +u ;; *) _kd_nounset=0 ;; esac
   # shellcheck disable=SC1091
   . "$_KD_ROOT/ros2_ws/install/setup.bash"
+  [ "$_kd_nounset" = 1 ] && set -u
+  unset _kd_nounset
 fi
 case ":${AMENT_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;; *) export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:+$AMENT_PREFIX_PATH:}$VIRTUAL_ENV" ;; esac
 # The library sources first, so edits take effect without a rebuild.
