@@ -92,13 +92,20 @@ class Recorder:
             if name.endswith("motion_plan") or name.endswith("markers"):
                 qos = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
                                  durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
-            client.node.create_subscription(
+            subscription = client.node.create_subscription(
                 msg_type,
                 name,
                 lambda data, r=record: r.messages.append((time.time_ns(), data)),
                 qos,
                 raw=True,
             )
+            self._subscriptions.append(subscription)
+
+    def close(self) -> None:
+        """Stop recording (the recorded messages stay available)."""
+        for subscription in self._subscriptions:
+            self.client.node.destroy_subscription(subscription)
+        self._subscriptions = []
 
     def decoded(self, topic: str) -> list[Any]:
         from rclpy.serialization import deserialize_message
