@@ -110,6 +110,9 @@ class _Relaxations:
         s.tol_gap_rel = settings.solver_tolerance
         s.tol_feas = settings.solver_tolerance
         s.max_iter = settings.solver_max_iter
+        # One thread: the relaxations are small, and Clarabel's thread pool costs more than it gains
+        # (3x slower per solve on a loaded 2-core machine).
+        s.max_threads = 1
         self.settings = s
         self.solver = clarabel.DefaultSolver(program.P, program.q, program.A, program.b, cones, s)
         self.count = 0

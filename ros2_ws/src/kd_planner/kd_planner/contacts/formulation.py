@@ -410,6 +410,22 @@ def build_contact_problem(
         return lo, hi
 
     free = [n for n in range(N) if not contacts[n].fixed]
+    # Refine the feet's boxes with every contact that shares a knot with them: both are within
+    # reach of the same CoM there, so p_n - p_m lies in (o_n - o_m) +- (l_n + l_m).
+    for _ in range(2):
+        for n in free:
+            if is_hand[n]:
+                continue
+            lo, hi = reach_box(n)
+            for m in range(N):
+                if m == n or is_hand[m] or not set(active[n]) & set(active[m]):
+                    continue
+                mlo, mhi = reach_box(m)
+                shift = offsets[contacts[n].effector] - offsets[contacts[m].effector]
+                radius = limits[n].com_distance + limits[m].com_distance
+                lo = np.maximum(lo, mlo + shift - radius)
+                hi = np.minimum(hi, mhi + shift + radius)
+            boxes[n] = (lo, np.maximum(hi, lo))
     candidates: dict[int, list[int]] = {}
     shrunk_b: dict[tuple[int, int], np.ndarray] = {}
     for n in sorted(free, key=lambda i: is_hand[i]):  # feet first: hand boxes use the feet's
