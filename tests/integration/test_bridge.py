@@ -289,3 +289,75 @@ def test_joint_states_are_in_pinocchio_order_and_finite(solo: Any) -> None:
         assert list(msg.name) == list(robot.joint_names)
         assert len(msg.position) == len(msg.velocity) == len(msg.effort) == robot.num_joints
         assert np.all(np.isfinite(msg.position)) and np.all(np.isfinite(msg.effort))
+
+
+def test_parameters_are_validated(solo: Any) -> None:
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    graph, client, samples = solo
+
+    def set_double(name: str, value: float) -> Any:
+        parameter = ParameterMsg(
+            name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        )
+        request = SetParameters.Request(parameters=[parameter])
+        return client.call("/mujoco_bridge/set_parameters", SetParameters, request, timeout_sec=10.0).results[
+            0
+        ]
+
+    result = set_double("command_timeout_sec", -1.0)
+    assert not result.successful and "command_timeout_sec" in result.reason
+    result = set_double("status_rate_hz", 1000.0)
+    assert not result.successful
+    assert set_double("command_timeout_sec", 0.03).successful
+    assert set_double("command_timeout_sec", 0.02).successful
+    robot = ParameterMsg(
+        name="robot", value=ParameterValue(type=ParameterType.PARAMETER_STRING, string_value="talos")
+    )
+    response = client.call(
+        "/mujoco_bridge/set_parameters", SetParameters, SetParameters.Request(parameters=[robot]), 10.0
+    )
+    assert not response.results[0].successful  # read-only
+    assert graph.alive()
+
+
+def test_start_options_terrain_file_and_posture(tmp_path: Any) -> None:
+    """terrain_file and initial_posture parameters: the robot starts standing on the file's platform."""
+    height = 0.15
+    terrain = tmp_path / "platform.yaml"
+    terrain.write_text(
+        "surfaces:\n"
+        f"  - {{name: platform, vertices: [[-1, -1, {height}], [1, -1, {height}], [1, 1, {height}], [-1, 1, {height}]]}}\n"
+    )
+    robot = load_robot("solo12")
+    q0 = robot.standing_configuration()
+    with (
+        bridge_graph(
+            "solo12", terrain_file=str(terrain), initial_q=(q0 + np.r_[0, 0, height, np.zeros(16)]).tolist()
+        ) as graph,
+        Client(graph.domain_id, "bridge_test") as client,
+    ):
+        samples = Samples(client)
+        assert client.spin_until(lambda: len(samples.base) > 10, 20.0)
+        z = samples.base[-1].pose.pose.position.z
+        assert abs(z - (q0[2] + height)) < 0.01
+        response = reset(client)  # empty q: the initial configuration
+        assert response.success
+        client.spin_for(0.5)
+        assert abs(samples.base[-1].pose.pose.position.z - (q0[2] + height)) < 0.01
+
+
+def test_unknown_robot_exits_with_a_message() -> None:
+    from kdtools.launcher import LaunchError
+
+    spec = NodeSpec(
+        name="mujoco_bridge",
+        module="kd_mujoco_bridge.node",
+        parameters={"robot": "atlas"},
+        wait_services=["/mujoco_bridge/reset"],
+    )
+    with pytest.raises(LaunchError, match="unknown robot 'atlas'"):
+        with Graph([spec], timeout_sec=60.0):
+            pass

@@ -23,3 +23,7 @@ class InvalidCommand(BridgeError):
 
 class UnknownBody(BridgeError):
     """A body name that is not in the MuJoCo model."""
+
+
+class InvalidConfiguration(BridgeError):
+    """A bad start-up setting: terrain file, initial posture."""

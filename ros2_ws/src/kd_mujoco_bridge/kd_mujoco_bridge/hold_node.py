@@ -30,6 +30,7 @@ from sensor_msgs.msg import JointState
 
 from kd_core.robots import load_robot
 from kd_msgs.msg import JointTorqueCommand
+from kd_mujoco_bridge.config import posture_configuration
 from kd_mujoco_bridge.fast_io import SubscriptionPoller
 from kd_mujoco_bridge.posture_hold import PostureHold
 
@@ -53,8 +54,6 @@ class PostureHoldNode(Node):
         self.declare_parameter("posture", "")
         self.robot = load_robot(self.get_parameter("robot").value)
         posture = self.get_parameter("posture").value
-        from kd_mujoco_bridge.node import posture_configuration
-
         self.controller = PostureHold.for_robot(self.robot, posture_configuration(self.robot, posture))
         self.stop_after_ns = int(float(self.get_parameter("stop_after_sec").value) * 1e9)
         self.publisher = self.create_publisher(JointTorqueCommand, "/joint_torque_cmd", QOS)

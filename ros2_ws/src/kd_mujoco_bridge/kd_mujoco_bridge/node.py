@@ -42,12 +42,10 @@ from __future__ import annotations
 import math
 import time
 from array import array
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import rclpy
-import yaml
 from geometry_msgs.msg import Wrench
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
@@ -60,10 +58,10 @@ from sensor_msgs.msg import JointState
 
 from kd_core import ros_convert
 from kd_core.errors import KdError
-from kd_core.robots import RobotModel, load_robot, robot_names
-from kd_core.terrain import Terrain
+from kd_core.robots import load_robot, robot_names
 from kd_msgs.msg import BridgeStatus, ContactWrenches, JointTorqueCommand
 from kd_msgs.srv import ApplyWrench, ResetSimulation
+from kd_mujoco_bridge.config import load_terrain_file, posture_configuration, posture_names
 from kd_mujoco_bridge.fast_io import SubscriptionPoller
 from kd_mujoco_bridge.posture_hold import default_gains
 from kd_mujoco_bridge.safety import CommandGate
@@ -81,43 +79,6 @@ STATUS_QOS = QoSProfile(
 )
 _PUBLISHER_CHECK_SEC = 0.1
 _SERVICE_PERIOD_SEC = 0.01
-
-
-def load_terrain_file(path: str) -> Terrain | None:
-    """A terrain YAML file (``surfaces: [{name, vertices, friction}]``); "" -> None.
-
-    Raises:
-        KdError: missing file, bad YAML or invalid surfaces (the message names them).
-    """
-    if not path:
-        return None
-    file = Path(path)
-    if not file.is_file():
-        raise KdError(f"terrain_file {path!r} does not exist")
-    with open(file) as f:
-        data = yaml.safe_load(f) or {}
-    if not isinstance(data, dict) or not isinstance(data.get("surfaces"), list):
-        raise KdError(f"terrain_file {path!r}: expected a mapping with a 'surfaces' list")
-    return Terrain.from_dicts(data["surfaces"])
-
-
-def posture_configuration(robot: RobotModel, posture: str) -> np.ndarray:
-    """SRDF posture ``posture`` ("" = reference) with the lowest foot contact on z = 0."""
-    if not posture:
-        return robot.standing_configuration()
-    configurations = robot.model.referenceConfigurations
-    if posture not in configurations:
-        raise KdError(
-            f"initial_posture {posture!r} is not an SRDF posture of {robot.name}; valid: {sorted(configurations)}"
-        )
-    q = np.array(configurations[posture])
-    lows = []
-    for effector, placement in robot.effector_placements(q).items():
-        e = robot.effector(effector)
-        if e.role == "foot":
-            lows.append(placement.translation[2] - (e.radius if e.contact == "point" else 0.0))
-    q[2] -= min(lows)
-    return q
 
 
 def _stamp(msg_stamp: Any, time_ns: int) -> None:
@@ -269,7 +230,7 @@ class MujocoBridge(Node):
                 if p.value and p.value not in configurations:
                     return SetParametersResult(
                         successful=False,
-                        reason=f"initial_posture {p.value!r} unknown; valid: {sorted(configurations)}",
+                        reason=f"initial_posture {p.value!r} unknown; valid: {posture_names(self.robot)}",
                     )
         for p in parameters:
             if p.name == "lockstep_wait_sec":
