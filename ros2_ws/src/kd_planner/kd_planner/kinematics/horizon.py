@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import clarabel
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import LinAlgError, solveh_banded
 
 from kd_planner.kinematics.iterative_ik import project_to_limits
 from kd_planner.kinematics.problem import KinematicProblem, evaluate_trajectory
@@ -109,6 +110,78 @@ def _constraints(problem: KinematicProblem, q: np.ndarray) -> tuple[sp.csc_matri
     return C, np.concatenate(lowers), np.concatenate(uppers)
 
 
+def solve_banded_spd(H: sp.spmatrix, rhs: np.ndarray) -> np.ndarray:
+    """Solve H x = rhs for the banded symmetric positive definite H by banded Cholesky.
+
+    With knot-major variables the bandwidth is below 3 nv, so this costs
+    O(N nv^3), linear in the horizon.
+    """
+    upper = sp.triu(H, format="coo")
+    bandwidth = int(np.max(upper.col - upper.row)) if upper.nnz else 0
+    ab = np.zeros((bandwidth + 1, H.shape[0]))
+    ab[bandwidth + upper.row - upper.col, upper.col] = upper.data
+    return np.asarray(solveh_banded(ab, rhs, lower=False, check_finite=False))
+
+
+def _box_active_set(
+    H: sp.csc_matrix,
+    g: np.ndarray,
+    C: sp.csc_matrix,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    max_rounds: int = 12,
+) -> np.ndarray | None:
+    """Primal active-set method on the rows of C that are plain bounds (a single 1).
+
+    Most (18) iterations have no active constraint, or only joints resting on a
+    limit (e.g. grippers at their stop): fix the violated bounded variables at
+    their bound, re-solve the reduced banded system, release the fixed ones
+    whose multiplier has the wrong sign, and repeat. Returns the exact QP
+    solution when the active set settles and every row of C holds, else None
+    (then the interior point handles the general rows).
+    """
+    n = H.shape[0]
+    Cr = C.tocsr()
+    counts = np.diff(Cr.indptr)
+    single = np.nonzero(counts == 1)[0]
+    single = single[Cr.data[Cr.indptr[single]] == 1.0]
+    var = Cr.indices[Cr.indptr[single]]
+    lo = np.full(n, -np.inf)
+    hi = np.full(n, np.inf)
+    np.maximum.at(lo, var, lower[single])
+    np.minimum.at(hi, var, upper[single])
+    at_lower = np.zeros(n, dtype=bool)
+    at_upper = np.zeros(n, dtype=bool)
+    Hc = H.tocsc()
+    x = np.zeros(n)
+    for _ in range(max_rounds):
+        fixed = at_lower | at_upper
+        free = ~fixed
+        x[:] = 0.0
+        x[at_lower] = lo[at_lower]
+        x[at_upper] = hi[at_upper]
+        rhs = -(g[free] + (Hc[free][:, fixed] @ x[fixed] if np.any(fixed) else 0.0))
+        try:
+            x[free] = solve_banded_spd(Hc[free][:, free], rhs)
+        except (LinAlgError, ValueError):
+            return None
+        if not np.all(np.isfinite(x)):
+            return None
+        grad = Hc @ x + g
+        release_lower = at_lower & (grad < -1e-9)
+        release_upper = at_upper & (grad > 1e-9)
+        new_lower = free & (x < lo - 1e-12)
+        new_upper = free & (x > hi + 1e-12)
+        if not (release_lower.any() or release_upper.any() or new_lower.any() or new_upper.any()):
+            r = Cr @ x
+            if np.all(r <= upper + 1e-9) and np.all(r >= lower - 1e-9):
+                return x
+            return None
+        at_lower = (at_lower & ~release_lower) | new_lower
+        at_upper = (at_upper & ~release_upper) | new_upper
+    return None
+
+
 def solve_sparse_qp(
     H: sp.csc_matrix, g: np.ndarray, C: sp.csc_matrix, lower: np.ndarray, upper: np.ndarray
 ) -> tuple[np.ndarray, bool]:
@@ -121,6 +194,10 @@ def solve_sparse_qp(
     use proxsuite.
     """
     n = H.shape[0]
+    g = np.asarray(g, dtype=float)
+    x_active = _box_active_set(H, g, C, lower, upper)
+    if x_active is not None:
+        return x_active, True
     P = sp.triu(H, format="csc")
     A = sp.vstack([C, -C]).tocsc()
     b = np.concatenate([upper, -lower])

@@ -218,6 +218,7 @@ def solve_kinematics(
     *,
     v0: np.ndarray | None = None,
     q_init: np.ndarray | None = None,
+    check_reach: bool = True,
 ) -> KinematicsResult:
     """Whole-body trajectory tracking a centroidal trajectory (problems (17), (18), (19)).
 
@@ -227,6 +228,10 @@ def solve_kinematics(
             centroidal trajectory take their stance knots from it).
         q0: (nq,) initial configuration (knot 0, held fixed); v0: (nv,) initial
             velocity (default zero); q_init: (N, nq) warm start for (17).
+        check_reach: raise ``InfeasibleProblem`` for unreachable stance targets; the
+            kino-dynamic loop turns it off on intermediate passes (the consensus may
+            still move the dynamic plan into reach) and checks the final result with
+            ``check_reachability``.
         settings: weights and limits (defaults if None).
 
     Raises:
@@ -241,8 +246,9 @@ def solve_kinematics(
     if q_init is not None and np.asarray(q_init).shape != (problem.num_knots, robot.nq):
         q_init = None
     q, ik_report = solve_iterative_ik(problem, q_init)
-    positions, _ = _forward(problem, q)
-    _check_reachability(problem, positions, 3.0 * settings.reach_tolerance_m)
+    if check_reach:
+        positions, _ = _forward(problem, q)
+        _check_reachability(problem, positions, 3.0 * settings.reach_tolerance_m)
     from kd_planner.kinematics.problem import evaluate_trajectory
 
     _, cost_ik = evaluate_trajectory(problem, q, derivatives=False)
@@ -268,8 +274,26 @@ def solve_kinematics(
         q, creport = solve_consensus(problem, q, radii, whole_body, lambda qq: _forward(problem, qq)[0])
         consensus_iterations = creport.iterations
     _, cost_final = evaluate_trajectory(problem, q, derivatives=False)
-    return _finish(problem, q, radii, ik_report.iterations, horizon_iterations, consensus_iterations,
-                   failures, cost_ik, cost_final, start)  # fmt: skip
+    result = _finish(problem, q, radii, ik_report.iterations, horizon_iterations, consensus_iterations,
+                     failures, cost_ik, cost_final, start)  # fmt: skip
+    if check_reach:
+        check_reachability(result, problem.times, settings.reach_tolerance_m)
+    return result
+
+
+def check_reachability(result: KinematicsResult, times: np.ndarray, tolerance: float) -> None:
+    """Raise ``InfeasibleProblem`` naming the effector and knot whose stance error exceeds ``tolerance`` [m]."""
+    err = np.linalg.norm(result.effector_positions - result.reference_positions, axis=2)
+    err = np.where(result.modes == STANCE, err, 0.0)
+    if np.max(err, initial=0.0) > tolerance:
+        k, e = np.unravel_index(int(np.argmax(err)), err.shape)
+        target = result.reference_positions[k, e]
+        raise InfeasibleProblem(
+            f"effector {result.effectors[e]!r} cannot reach its contact target "
+            f"{np.round(target, 4).tolist()} at knot {k} (t={times[k]:.3f} s): the closest whole-body "
+            f"solution is {err[k, e]:.4f} m away (tolerance reach_tolerance_m={tolerance} m)",
+            status="unreachable",
+        )
 
 
 def _finish(
@@ -326,7 +350,6 @@ def _finish(
         clearance_min = float(np.min(np.where(modes != FREE, gap, np.inf), initial=np.inf))
     else:
         clearance_min = float("inf")
-    _check_reachability(problem, positions, problem.settings.reach_tolerance_m)
     report = KinematicsReport(
         ik_iterations=int(np.sum(ik_iterations)),
         horizon_iterations=horizon_iterations,

@@ -1,0 +1,110 @@
+#!/usr/bin/env python3
+"""Benchmark of the kino-dynamic planner (thesis Fig. 3): every shipped motion, one case each.
+
+    scripts/bench/kinodynamic.py --json PATH [--robot solo12] [--motion trot] [--iterations K]
+
+Writes ``{"cases": [...]}``, one case per motion with: robot, motion, knots,
+kd_iterations, dynamics_sec, kinematics_sec, total_sec, com_error_max_m,
+lmom_error_max, amom_error_max (kinematic vs dynamic, normalized by mass),
+contact_slip_max_m, joint_limit_violation_max, velocity_limit_violation_max,
+swing_error_max_m, kinematics_to_dynamics_time_ratio, status (converged |
+max_iterations | error: <message>). Besides, ``"environment"`` records the
+BLAS thread count: the banded factorizations of problem (18) are small, and
+multi-threaded BLAS on a shared 2-core machine makes them several times
+slower, so the script pins one thread unless OMP_NUM_THREADS is set.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+for pkg in ("kd_core", "kd_planner"):
+    sys.path.insert(0, str(ROOT / "ros2_ws" / "src" / pkg))
+
+from kd_core import KdError, load_robot  # noqa: E402
+from kd_planner.kinodynamic import plan_motion  # noqa: E402
+from kd_planner.motion_file import list_motions, load_motion  # noqa: E402
+
+
+def run_case(robot_name: str, motion: str, iterations: int | None) -> dict:
+    robot = load_robot(robot_name)
+    case: dict = {"robot": robot_name, "motion": motion}
+    try:
+        spec = load_motion(robot_name, motion)
+        if iterations is not None:
+            import dataclasses
+
+            spec = dataclasses.replace(spec, kinodynamic={**spec.kinodynamic, "iterations": iterations})
+        case["knots"] = int(spec.knots) + 1
+        start = time.perf_counter()
+        plan = plan_motion(spec, robot)
+        wall = time.perf_counter() - start
+    except KdError as exc:
+        case["status"] = f"error: {type(exc).__name__}: {exc}"
+        return case
+    s = plan.stats
+    case.update(
+        kd_iterations=s.kd_iterations,
+        dynamics_sec=s.dynamics_sec,
+        kinematics_sec=s.kinematics_sec,
+        total_sec=s.total_sec,
+        wall_sec=wall,
+        kinematics_to_dynamics_time_ratio=s.kinematics_sec / max(s.dynamics_sec, 1e-9),
+        dynamics_residual=s.dynamics_residual,
+        com_error_max_m=s.com_error_max_m,
+        lmom_error_max=s.lmom_error_max,
+        amom_error_max=s.amom_error_max,
+        contact_slip_max_m=s.extra["contact_slip_max_m"],
+        contact_orientation_error_max_rad=s.extra["contact_orientation_error_max_rad"],
+        swing_error_max_m=s.extra["swing_error_max_m"],
+        joint_limit_violation_max=s.extra["joint_limit_violation_max"],
+        velocity_limit_violation_max=s.extra["velocity_limit_violation_max"],
+        status=s.status,
+    )
+    return case
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--json", required=True, type=Path, help="output file")
+    parser.add_argument("--robot", default=None, help="only this robot")
+    parser.add_argument("--motion", default=None, help="only this motion (with --robot)")
+    parser.add_argument("--iterations", type=int, default=None, help="override kinodynamic.iterations")
+    args = parser.parse_args(argv)
+    names = list_motions()
+    cases = []
+    for full in names:
+        robot_name, motion = full.split("/")
+        if args.robot and robot_name != args.robot:
+            continue
+        if args.motion and motion != args.motion:
+            continue
+        case = run_case(robot_name, motion, args.iterations)
+        print(json.dumps(case), flush=True)
+        cases.append(case)
+    out = {
+        "cases": cases,
+        "environment": {
+            "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
+            "cpu_count": os.cpu_count(),
+        },
+    }
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(out, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
