@@ -345,3 +345,57 @@ def test_bad_inputs(talos) -> None:
         )
     with pytest.raises(InvalidMotion, match="dynamics_model='quasi_static'"):
         ContactPlannerSettings(dynamics_model="quasi_static")
+
+
+def _motion_spec(sc, result, robot):
+    """A MotionSpec for the dynamics optimizer of problem (4) from a scenario and a contact plan."""
+    from kd_planner.dynamics import DynamicsSettings
+    from kd_planner.motion_file import MotionSpec, MotionTargets
+
+    seq = sc.sequence
+    steps = round(seq.horizon / sc.settings.time_step)
+    offsets = effector_offsets(robot, seq)
+    # (4h) is ||p - r|| <= l: the sphere of radius |o_e| + l_e contains ours, ||p - r - o_e|| <= l_e
+    distance = {
+        e: float(np.linalg.norm(offsets[e]) + seq.limits_of(e).com_distance) for e in robot.effector_names
+    }
+    dynamics = DynamicsSettings(
+        friction_cone="linear",
+        max_effector_com_distance=distance,
+        max_normal_force=max(seq.limits_of(e).max_force for e in robot.effector_names),
+        time_limit_sec=60.0,
+    )
+    q0 = robot.standing_configuration()
+    q0[:3] += seq.initial_com - robot.com(q0)
+    dt = seq.horizon / steps
+    return MotionSpec(
+        robot=robot.name, name=sc.name, knots=steps, dt=dt, dt_min=0.5 * dt, dt_max=1.5 * dt,
+        duration=seq.horizon, fixed_duration=True, q0=q0, v0=np.zeros(robot.nv), com0=seq.initial_com,
+        lmom0=seq.initial_lmom, amom0=seq.initial_amom, contact_plan=result.contact_plan, terrain=sc.terrain,
+        dynamics=dynamics, targets=MotionTargets(lmom=np.zeros(3)),
+    )  # fmt: skip
+
+
+def test_dynamics_optimizer_accepts_the_dynamic_plan_and_rejects_the_kinematic_one() -> None:
+    """The motion planner's dynamics stage (problem (4), another implementation) solves the
+    dynamics-aware gap landing and finds the kinematic one infeasible."""
+    from kd_planner.dynamics import solve_dynamics
+
+    sc = load_scenario("gap_crossing")
+    robot = load_robot(sc.robot)
+    kinematic = plan_contacts(sc.terrain, robot, sc.sequence, replace(sc.settings, dynamics_model="none"))
+    dynamic = plan_contacts(sc.terrain, robot, sc.sequence, sc.settings)
+    solved = solve_dynamics(_motion_spec(sc, dynamic, robot), robot)
+    assert solved.report.status == "converged"
+    assert np.linalg.norm(solved.trajectory.lmom[-1]) < 1e-2 * robot.mass
+    with pytest.raises(InfeasibleProblem):
+        solve_dynamics(_motion_spec(sc, kinematic, robot), robot)
+
+
+def test_dynamics_optimizer_solves_the_push_recovery_plan(push) -> None:
+    from kd_planner.dynamics import solve_dynamics
+
+    sc, robot, _, dynamic = push
+    solved = solve_dynamics(_motion_spec(sc, dynamic, robot), robot)
+    assert solved.report.status == "converged"
+    assert np.linalg.norm(solved.trajectory.lmom[-1]) < 0.05 * robot.mass

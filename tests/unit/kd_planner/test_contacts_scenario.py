@@ -64,6 +64,12 @@ contacts:
         (("[1, 1, 0], [-1, 1, 0]", "[0, 0.2, 0], [1, 1, 0], [-1, 1, 0]"), InvalidSurface, "convex"),
         (("contacts:", "settings: {dynamics_model: lip}\ncontacts:"), InvalidMotion, "dynamics_model='lip'"),
         (("robot", "robot: [unclosed"), InvalidMotion, "not valid YAML"),
+        (
+            ("contacts:", "limits: {FL_HAND: {com_distance: 0.1}}\ncontacts:"),
+            InvalidMotion,
+            "unknown effector",
+        ),
+        (("contacts:", "limits: {default: {com_distance: -1}}\ncontacts:"), InvalidMotion, "com_distance=-1"),
     ],
 )
 def test_bad_scenarios_are_rejected(edit: tuple[str, str], error: type, match: str) -> None:

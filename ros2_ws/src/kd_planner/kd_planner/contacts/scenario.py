@@ -202,6 +202,10 @@ def parse_scenario(text: str, name: str = "", robot: str | None = None) -> Conta
     limits_d = d.get("limits") or {}
     if not isinstance(limits_d, dict):
         raise InvalidMotion("limits: expected a mapping of effector name -> limits")
+    effector_names = load_robot(robot_name).effector_names
+    unknown = sorted(set(limits_d) - {"default", *effector_names})
+    if unknown:
+        raise InvalidMotion(f"limits: unknown effector(s) {unknown}; valid: ['default', *{effector_names}]")
     default = _limits("limits.default", limits_d["default"]) if "default" in limits_d else EffectorLimits()
     limits = {k: _limits(f"limits.{k}", v) for k, v in limits_d.items() if k != "default"}
     if not isinstance(d["contacts"], list):
