@@ -6,8 +6,8 @@
 Rows of ``{"cases": [...]}`` carry ``robot``, ``mode``, ``steps``, ``wall_sec``, ``rtf``:
 
 * ``raw``: ``Simulator.step`` in this process (MuJoCo + state conversion +
-  the posture-hold torque law in Python), no ROS; also reports the per-step
-  time percentiles and the bare ``mj_step`` time.
+  the posture-hold torque law in Python), no ROS; also reports per-step time
+  percentiles of the whole loop and the median of ``Simulator.step`` alone.
 * ``lockstep``: the real ``mujoco_bridge`` node answered by the
   ``posture_hold`` node in another process over DDS (loopback); sim time per
   wall time measured from the bridge's ``~/status`` messages.
@@ -47,22 +47,19 @@ def bench_raw(robot_name: str, sim_sec: float) -> dict:
     controller = PostureHold.for_robot(robot)
     steps = int(round(sim_sec / simulator.timestep))
     per_step = np.empty(steps)
+    per_sim_step = np.empty(steps)
     start = time.perf_counter()
     for k in range(steps):
         t0 = time.perf_counter()
         q, v = simulator.state()
-        simulator.step(controller.compute_torques(q, v))
-        per_step[k] = time.perf_counter() - t0
+        tau = controller.compute_torques(q, v)
+        t1 = time.perf_counter()
+        simulator.step(tau)
+        t2 = time.perf_counter()
+        per_step[k] = t2 - t0
+        per_sim_step[k] = t2 - t1
     wall = time.perf_counter() - start
     q, _ = simulator.state()
-    # bare mj_step on the same model, for reference
-    data = mujoco.MjData(simulator.model)
-    data.qpos[:] = simulator.data.qpos
-    bare_steps = min(steps, 2000)
-    t0 = time.perf_counter()
-    for _ in range(bare_steps):
-        mujoco.mj_step(simulator.model, data)
-    bare = (time.perf_counter() - t0) / bare_steps
     return {
         "robot": robot_name,
         "mode": "raw",
@@ -72,7 +69,7 @@ def bench_raw(robot_name: str, sim_sec: float) -> dict:
         "step_usec_p50": float(np.percentile(per_step, 50) * 1e6),
         "step_usec_p90": float(np.percentile(per_step, 90) * 1e6),
         "step_usec_p99": float(np.percentile(per_step, 99) * 1e6),
-        "mj_step_usec": bare * 1e6,
+        "simulator_step_usec_p50": float(np.percentile(per_sim_step, 50) * 1e6),
         "base_height_drift_m": float(q[2] - robot.standing_configuration()[2]),
     }
 

@@ -187,3 +187,27 @@ def test_terrain_surfaces_become_geoms() -> None:
 def test_bad_timestep_is_rejected() -> None:
     with pytest.raises(InvalidModel, match="timestep"):
         build_model(load_robot("solo12"), timestep=0.5)
+
+
+def test_body_collisions_touch_the_terrain_but_not_the_robot() -> None:
+    """With body_collisions, a Solo12 lying upside down rests on its base, not on its (effector) feet."""
+    robot = load_robot("solo12")
+    simulator = Simulator(robot, body_collisions=True)
+    model = simulator.model
+    effector_geoms = {g for e in simulator.bridge_model.effectors.values() for g in e.geom_ids}
+    body_geoms = [
+        g
+        for g in range(model.ngeom)
+        if model.geom_bodyid[g] > 0 and model.geom_contype[g] and g not in effector_geoms
+    ]
+    assert body_geoms
+    assert all(model.geom_conaffinity[g] == 2 for g in body_geoms)  # robot geoms never touch each other
+    q = robot.standing_configuration()
+    q[3:7] = [1.0, 0.0, 0.0, 0.0]  # 180 deg about x: legs up
+    q[2] = 0.3
+    simulator.reset(q)
+    for _ in range(800):
+        simulator.step(np.zeros(robot.num_joints))
+    touching = {int(simulator.data.contact[i].geom[k]) for i in range(simulator.data.ncon) for k in (0, 1)}
+    assert touching & set(body_geoms)
+    assert simulator.state()[0][2] > 0.0  # did not fall through the floor

@@ -49,6 +49,7 @@ import rclpy
 from geometry_msgs.msg import Wrench
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -473,7 +474,8 @@ def main(args: list[str] | None = None) -> None:
         node.run(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except KdError as exc:  # bad parameters: say which, exit with status 2
+    except (KdError, InvalidParameterTypeException, InvalidParameterValueException) as exc:
+        # bad parameters: say which, exit with status 2
         print(f"mujoco_bridge: cannot start: {exc}", flush=True)
         raise SystemExit(2) from None
     except Exception:
