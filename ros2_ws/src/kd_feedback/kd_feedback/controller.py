@@ -369,6 +369,7 @@ class Controller:
         self._last_t = -math.inf
         self._stance_since: dict[str, float] = {}
         self._last_contacts: tuple[Contact, ...] | None = None
+        self._contact_cache: dict[str, tuple[float, Contact]] = {}
         self._filter: dict[str, np.ndarray] = {}
         self.ticks = 0
         self.failures = 0
@@ -459,6 +460,7 @@ class Controller:
             self._t_start = t + delay
             self._filter = {}
             self._stance_since = {}
+            self._contact_cache = {}
             self.mode = "execute"
             self.last_message = f"executing plan {plan.plan_id}"
 
@@ -575,12 +577,18 @@ class Controller:
             kind = data.kinds[e]
             if active[e]:
                 since = self._stance_since.setdefault(name, tau_p)
-                rotation, mu = data.contact_frame(e, tau_p, sample.effector_orientations[e])
                 blend = 1.0
                 if s.touchdown_blend_sec > 0.0 and since > plan.times[0]:
                     blend = min(1.0, (tau_p - since) / s.touchdown_blend_sec)
-                f_max = max(blend, 0.05) * 3.0 * self.mass * 9.81
-                contacts.append(Contact(name, kind, rotation, mu, data.half_sizes[e], max_normal_force=f_max))
+                cached = self._contact_cache.get(name)
+                if cached is not None and cached[0] == since and blend >= 1.0:
+                    contact = cached[1]  # same stance phase, fully blended: the frame does not change
+                else:
+                    rotation, mu = data.contact_frame(e, tau_p, sample.effector_orientations[e])
+                    f_max = max(blend, 0.05) * 3.0 * self.mass * 9.81
+                    contact = Contact(name, kind, rotation, mu, data.half_sizes[e], max_normal_force=f_max)
+                    self._contact_cache[name] = (since, contact)
+                contacts.append(contact)
                 f = wrench_ref[6 * e : 6 * e + 3]
                 if kind == "flat":
                     offset = sample.cops[e] - st.placement(name).translation

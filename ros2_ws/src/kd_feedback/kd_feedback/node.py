@@ -23,13 +23,15 @@ helper node ``_feedback_tick`` spun by its own single-threaded executor in the m
 thread; services, parameters and the status timer live on ``feedback``, spun by a
 second single-threaded executor in a background thread, so a long ``compute_gains``
 never blocks the tick (it only shares the GIL). A lock guards the controller between
-the two. Parameter ``executor``: "split" (default, measured fastest), "single" (both
+the two. Parameter ``executor``: "poll" (default: the tick subscriptions are waited
+on directly by ``StatePoller``, no executor in the 1 kHz path), "split" (the tick node in
+its own single-threaded executor), "single" (both
 nodes in one single-threaded executor: services block ticks) or "multi" (rclpy
 MultiThreadedExecutor: about half the lockstep rate of "split" in our measurement).
 
 Parameters: ``robot`` (solo12|talos, read-only), ``friction`` (0.7),
 ``lowpass_cutoff_hz`` (50), ``status_rate_hz`` (10), ``momentum_rate_hz`` (100),
-``executor`` (split|single|multi, read-only).
+``executor`` (poll|split|single|multi, read-only).
 """
 
 from __future__ import annotations
@@ -70,7 +72,51 @@ STATUS_QOS = QoSProfile(
     reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
 )
 _QP_WINDOW = 4096
-EXECUTORS = ("split", "single", "multi")
+EXECUTORS = ("poll", "split", "single", "multi")
+
+
+class StatePoller:
+    """Wait on the tick subscriptions only and run their callbacks (no rclpy executor).
+
+    An rclpy executor rebuilds a wait set over every entity of its nodes and runs each
+    callback through a task generator; for a 1 kHz loop of four messages per step that
+    overhead dominates. This waits on a wait set holding just the given subscriptions
+    (rclpy's implementation ``WaitSet``, the object the executors use) and takes their
+    messages in the given order, calling each subscription's own callback.
+    """
+
+    def __init__(self, context: Any, subscriptions: list) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation
+
+        self.context = context
+        self.subscriptions = subscriptions
+        with context.handle:
+            self.wait_set = rclpy_implementation.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, context.handle)
+
+    def spin_once(self, timeout_sec: float) -> int:
+        """Wait up to ``timeout_sec`` for data, then dispatch every pending message; returns the count."""
+        handles = [sub.handle for sub in self.subscriptions]
+        with self.context.handle:
+            for handle in handles:
+                handle.__enter__()
+            try:
+                self.wait_set.clear_entities()
+                for handle in handles:
+                    self.wait_set.add_subscription(handle)
+                self.wait_set.wait(int(timeout_sec * 1e9))
+            finally:
+                for handle in handles:
+                    handle.__exit__(None, None, None)
+        count = 0
+        for sub in self.subscriptions:
+            while True:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    break
+                sub.callback(taken[0])
+                count += 1
+        return count
 
 
 def _stamp_ns(stamp: Any) -> int:
@@ -100,7 +146,9 @@ class FeedbackNode(Node):
             ParameterDescriptor(description="momentum topics rate [Hz of sim time], 0 = every tick"),
         )
         self.declare_parameter(
-            "executor", "split", ParameterDescriptor(description="split | single | multi", read_only=True)
+            "executor",
+            "poll",
+            ParameterDescriptor(description="poll | split | single | multi", read_only=True),
         )
         robot_name = str(self.get_parameter("robot").value)
         self.robot = load_robot(robot_name)  # raises UnknownRobot with the valid names
@@ -138,7 +186,7 @@ class FeedbackNode(Node):
         self.sim_time_ns = 0
 
         # The tick lives on a hidden helper node so it can run in its own executor ("split").
-        self.tick_node = Node("_feedback_tick", context=self.context)
+        self.tick_node = Node("_feedback_tick", context=self.context, start_parameter_services=False)
         tick_group = MutuallyExclusiveCallbackGroup()
         service_group = MutuallyExclusiveCallbackGroup()
         self.command_pub = self.tick_node.create_publisher(JointTorqueCommand, "/joint_torque_cmd", STATE_QOS)
@@ -149,16 +197,20 @@ class FeedbackNode(Node):
         self.desired_msg.header.frame_id = "world"
         self.measured_msg = TwistStamped()
         self.measured_msg.header.frame_id = "world"
-        self.create_subscription(
-            JointState, "/joint_states", self._on_joint_states, STATE_QOS, callback_group=tick_group
-        )
-        self.create_subscription(
-            Odometry, "/base_state", self._on_base_state, STATE_QOS, callback_group=tick_group
-        )
-        self.create_subscription(
-            ContactWrenches, "/contact_wrenches", self._on_contacts, STATE_QOS, callback_group=tick_group
-        )
-        self.create_subscription(Clock, "/clock", self._on_clock, STATE_QOS, callback_group=tick_group)
+        tick = self.tick_node
+        # order matters for the poller: contacts and base before the joint states that close a step
+        self.tick_subscriptions = [
+            tick.create_subscription(
+                ContactWrenches, "/contact_wrenches", self._on_contacts, STATE_QOS, callback_group=tick_group
+            ),
+            tick.create_subscription(
+                Odometry, "/base_state", self._on_base_state, STATE_QOS, callback_group=tick_group
+            ),
+            tick.create_subscription(
+                JointState, "/joint_states", self._on_joint_states, STATE_QOS, callback_group=tick_group
+            ),
+            tick.create_subscription(Clock, "/clock", self._on_clock, STATE_QOS, callback_group=tick_group),
+        ]
         self.create_service(ExecutePlan, "~/execute", self._on_execute, callback_group=service_group)
         self.create_service(Trigger, "~/stop", self._on_stop, callback_group=service_group)
         gains_group = MutuallyExclusiveCallbackGroup()
@@ -400,18 +452,38 @@ class FeedbackNode(Node):
         return response
 
 
+def _spin(node: FeedbackNode) -> None:
+    """Spin per ``node.executor_kind`` (see the module docstring)."""
+    kind = node.executor_kind
+    if kind in ("poll", "split"):
+        services = SingleThreadedExecutor(context=node.context)
+        services.add_node(node)
+        thread = threading.Thread(target=services.spin, name="feedback_services", daemon=True)
+        thread.start()
+        try:
+            if kind == "poll":
+                poller = StatePoller(node.context, node.tick_subscriptions)
+                while rclpy.ok(context=node.context):
+                    poller.spin_once(0.05)
+            else:
+                tick = SingleThreadedExecutor(context=node.context)
+                tick.add_node(node.tick_node)
+                tick.spin()
+        finally:
+            services.shutdown(timeout_sec=1.0)
+        return
+    executor = MultiThreadedExecutor(num_threads=2) if kind == "multi" else SingleThreadedExecutor()
+    executor.add_node(node)
+    executor.add_node(node.tick_node)
+    executor.spin()
+
+
 def main(args: list[str] | None = None) -> None:
     rclpy.init(args=args)
     node: FeedbackNode | None = None
     try:
         node = FeedbackNode()
-        executor = (
-            MultiThreadedExecutor(num_threads=2)
-            if node.executor_kind == "multi"
-            else SingleThreadedExecutor()
-        )
-        executor.add_node(node)
-        executor.spin()
+        _spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except KdError as exc:
