@@ -151,8 +151,9 @@ def test_bad_requests_are_refused_and_the_graph_keeps_working(solo: tuple[Graph,
         ComputeGains.Request(plan=ros_convert.motion_plan_to_msg(nan_plan)),
         "nan",
     )
-    other = FeedbackGains(plan_id="not-this-plan")
-    refuse("/feedback/execute", ExecutePlan, ExecutePlan.Request(plan=good, gains=other), "plan_id")
+    other_gains = gains(client, plan(client, "solo12", "jump"))  # computed for another plan (other plan_id)
+    assert other_gains.plan_id != good.plan_id
+    refuse("/feedback/execute", ExecutePlan, ExecutePlan.Request(plan=good, gains=other_gains), "plan_id")
     talos_plan = ros_convert.motion_plan_from_msg(good)
     talos_plan.robot = "talos"
     refuse("/feedback/execute", ExecutePlan,
