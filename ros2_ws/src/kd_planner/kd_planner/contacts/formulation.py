@@ -35,7 +35,8 @@ chords of H sectors of the yaw range; the sector binaries S_{n,h} (one set
 serves both functions, sum_h S_{n,h} = 1) select the chord, again in hull
 form (theta = sum_h theta_h, phi_h S_h <= theta_h <= phi_{h+1} S_h), and
 c^2 + s^2 <= 1 tightens the relaxation. Effector-CoM distance:
-||p_n - r_k - o_e|| <= l_e at every active knot.
+||p_n - r_k - o_e|| <= l_e at every active knot (for a hand, + M H_{n,0}: an unused hand
+does not constrain the CoM; M is the diameter of the workspace box).
 
 **Dynamics (light problem (4), Sec. 3.3.2.2)**, point contacts, inscribed
 pyramids |t_i^T f| <= mu/sqrt(2) n^T f:
@@ -711,6 +712,11 @@ def build_contact_problem(
         lim = limits[n]
         o = offsets[contacts[n].effector]
         reach_radius = Affine.constant([lim.com_distance])
+        none_option = [h for r, h in surface_binaries.get(n, []) if r < 0]
+        if none_option:
+            # A hand on no surface has no reach constraint: ||p - r_k - o|| <= l + M H_none, with M the
+            # diameter of the workspace box (p and r_k both lie in it), so H_none = 1 frees it.
+            reach_radius = reach_radius + none_option[0] * float(np.linalg.norm(ws_hi - ws_lo))
         if elastic and n in elastic_terms:
             rho = B.add_variables(f"distance_slack[{n}]", 1, lower=0.0)
             B.add_quadratic_cost(rho, _ELASTIC_WEIGHT)
