@@ -17,9 +17,9 @@ boundary through the supporting hyperplane at the previous iterate p_val,
 
     lin(p) = Q(p_val) + grad Q(p_val) . (p - p_val) = 2 p_val . p - ||p_val||^2,
 
-via an auxiliary variable eps = lin(p) - a_bar (<= 0 by convexity):
-trust region: eps >= -sigma (the linear support constraint of Fig. 7b);
-soft constraint: cost eta * eps^2 (the underestimator cost of Fig. 7c).
+trust region: a_bar - lin(p) <= sigma (the linear support constraint of Fig. 7b);
+soft constraint: an auxiliary variable eps = lin(p) - a_bar (<= 0 by convexity)
+with the cost eta * eps^2 (the underestimator cost of Fig. 7c).
 Both bound the relaxation gap a_bar - Q(p) <= |eps| and the step
 ||p - p_val||^2 <= |eps|.
 """
@@ -40,7 +40,8 @@ class BilinearTerms:
     Attributes:
         a, b: factor expressions, (m d) rows, term j owns rows j d .. j d + d - 1.
         d: factor dimension.
-        a_bar, b_bar, eps_a, eps_b: (m,) indices of the auxiliary variables of (11).
+        a_bar, b_bar: (m,) indices of the auxiliary variables of (11); eps_a, eps_b: (m,) indices
+            of the soft-constraint slacks (empty for the trust region, which needs none).
     """
 
     a: Affine
@@ -86,15 +87,22 @@ class BilinearTerms:
             )  # fmt: skip
         return Affine.stack(blocks)
 
-    def linearization(self, x_val: np.ndarray) -> Affine:
-        r"""2 m rows eps - lin(p) + aux = 0 around x_val (same pattern for every x_val)."""
+    def support(self, x_val: np.ndarray) -> Affine:
+        r"""2 m rows aux - lin(p) around x_val (>= 0 by convexity; same pattern for every x_val).
+
+        Rows 0..m-1 for a_bar (p = a + b), rows m..2m-1 for b_bar (p = a - b).
+        """
         out = []
-        for aux, eps, p in ((self.a_bar, self.eps_a, self.plus), (self.b_bar, self.eps_b, self.minus)):
+        for aux, p in ((self.a_bar, self.plus), (self.b_bar, self.minus)):
             p_val = p.evaluate(x_val)  # (m d,)
             grad = Affine(p.rows // self.d, p.cols, -2.0 * p_val[p.rows] * p.vals, np.zeros(self.m))
             const = -(2.0 * p_val * p.const - p_val**2).reshape(self.m, self.d).sum(axis=1)
-            out.append(Affine.variables(eps) + Affine.variables(aux) + grad + Affine.constant(const))
+            out.append(Affine.variables(aux) + grad + Affine.constant(const))
         return Affine.stack(out)
+
+    def linearization(self, x_val: np.ndarray) -> Affine:
+        r"""2 m rows eps + aux - lin(p) = 0 around x_val (soft constraint: eps = lin - aux)."""
+        return Affine.variables(np.concatenate([self.eps_a, self.eps_b])) + self.support(x_val)
 
     def product(self) -> Affine:
         """(m,) w = (a_bar - b_bar) / 4 (11b)."""
@@ -119,5 +127,6 @@ class BilinearTerms:
         """Set a_bar, b_bar to their exact values (11a) and eps to 0 at x (in place)."""
         x[self.a_bar] = (self.plus.evaluate(x) ** 2).reshape(self.m, self.d).sum(axis=1)
         x[self.b_bar] = (self.minus.evaluate(x) ** 2).reshape(self.m, self.d).sum(axis=1)
-        x[self.eps_a] = 0.0
-        x[self.eps_b] = 0.0
+        if self.eps_a.size:
+            x[self.eps_a] = 0.0
+            x[self.eps_b] = 0.0

@@ -135,6 +135,7 @@ class DynamicsProblem:
         self.N = N = spec.knots
         self.dt = spec.dt
         self.time_opt = settings.time_optimization
+        self.soft = settings.heuristic == "soft_constraint"
         plan = spec.contact_plan
         self.effectors = tuple(e for e in robot.effector_names if plan.phases_of(e))
         E = len(self.effectors)
@@ -251,7 +252,7 @@ class DynamicsProblem:
         L = self.layout
         return BilinearTerms(
             a, b, d, L.add(f"{name}_abar", (m,)), L.add(f"{name}_bbar", (m,)),
-            L.add(f"{name}_eps_a", (m,)), L.add(f"{name}_eps_b", (m,)),
+            L.add(f"{name}_eps_a", (m if self.soft else 0,)), L.add(f"{name}_eps_b", (m if self.soft else 0,)),
         )  # fmt: skip
 
     def cop_offset_matrix(self) -> np.ndarray:
@@ -361,17 +362,10 @@ class DynamicsProblem:
         J = len(self.phases)
         self._add("dynamics", "zero", self._dynamics_rows, dynamic=self.time_opt)
         for terms in self.bilinear:
-            self._add("heuristic", "zero", self._linearization_builder(terms), dynamic=True)
-            is_time = terms is not self.cross
-
-            def sigma_rows(st: IterationState, t: BilinearTerms = terms, is_time: bool = is_time) -> Affine:
-                # eps >= -sigma; time terms under their first-order model (phase 2) are left free
-                sigma = _FREE if (is_time and st.time_mode != "dc") else st.sigma
-                return Affine.variables(np.concatenate([t.eps_a, t.eps_b])) + Affine.constant(
-                    np.full(2 * t.m, sigma)
-                )
-
-            self._add("heuristic", "nonneg", sigma_rows, dynamic=True)
+            if self.soft:
+                self._add("heuristic", "zero", self._linearization_builder(terms), dynamic=True)
+            else:
+                self._add("heuristic", "nonneg", self._support_builder(terms), dynamic=True)
             cones = terms.cones()
             self._add("dc_cone", "soc", _fixed(cones), soc_dims=[terms.d + 2] * (2 * terms.m))
         # (4e) contact locations
@@ -455,6 +449,17 @@ class DynamicsProblem:
             self._add("distance", "soc", _fixed(cone), soc_dims=[4] * sel.size)
         if limits is not None:
             self._add("torque_limits", "nonneg", self._torque_builder(limits), dynamic=True)
+
+    def _support_builder(self, terms: BilinearTerms) -> Callable[[IterationState], Affine]:
+        """Trust region: sigma - (aux - lin(p)) >= 0; time terms under their first-order model
+        (phase 2, nominal stage) are left free."""
+        is_time = terms is not self.cross
+
+        def build(state: IterationState) -> Affine:
+            sigma = _FREE if (is_time and state.time_mode != "dc") else state.sigma
+            return Affine.constant(np.full(2 * terms.m, sigma)) - terms.support(state.x_val)
+
+        return build
 
     @staticmethod
     def _linearization_builder(terms: BilinearTerms) -> Callable[[IterationState], Affine]:
@@ -630,19 +635,15 @@ class DynamicsProblem:
         P_task = (2.0 * (M.T @ W @ M)).tocsc()
         self.q_task = 2.0 * (M.T @ (self.cost_weights * self.cost_terms.const))
         self.c_task = float(np.sum(self.cost_weights * self.cost_terms.const**2))
-        # Tie-breaker: w * (a_bar - lin(p)) = -w * eps >= 0, the height above the supporting
-        # hyperplane; at x_val = 0 it is w * a_bar (push the relaxation to its boundary), later it
-        # adds the relaxation gap plus the tiny proximal term w ||p - p_val||^2, without biasing
-        # the factors' magnitudes (a plain w * (a_bar + b_bar) would penalize 2 w (|a|^2 + |b|^2)).
-        # Time terms under their first-order model (phase 2, initial relaxation) get no
-        # tie-breaker: their auxiliary variables are then unused and must not bias the factors.
+        # Tie-breaker: w * (a_bar - lin(p)) >= 0, the height of the auxiliary variables above
+        # their supporting hyperplane (= -w eps for the soft constraint); at x_val = 0 it is
+        # w * a_bar (push the relaxation to its boundary), later it adds the relaxation gap and
+        # the tiny proximal term w ||p - p_val||^2, without biasing the factors' magnitudes (a
+        # plain w * (a_bar + b_bar) would penalize 2 w (|a|^2 + |b|^2)). Time terms under their
+        # first-order model get none: their auxiliary variables are then unused.
+        self.relaxation_weight = w.relaxation
         self.q_relax = np.zeros(n)
-        self.q_relax[self.cross.eps_a] = -w.relaxation
-        self.q_relax[self.cross.eps_b] = -w.relaxation
         self.q_relax_time = np.zeros(n)
-        for t in self.time_terms:
-            self.q_relax_time[t.eps_a] = -w.relaxation
-            self.q_relax_time[t.eps_b] = -w.relaxation
         self.time_mode = "dc"
         self.eps_cross = np.concatenate([self.cross.eps_a, self.cross.eps_b])
         self.eps_time = np.concatenate(
@@ -685,6 +686,7 @@ class DynamicsProblem:
         self.A_assembler.finalize(row, self.layout.n)
         self.b = np.concatenate(consts) if consts else np.zeros(0)
         self.time_mode = state.time_mode
+        self._update_relaxation_cost(state)
         self.cones = []
         for cone in ("zero", "nonneg"):
             size = sum(g.size for g in self.groups if g.cone == cone)
@@ -707,6 +709,7 @@ class DynamicsProblem:
                 self.b[g.row0 : g.row0 + g.size] = expr.const
         self._set_eta(state)
         self.time_mode = state.time_mode
+        self._update_relaxation_cost(state)
 
     def _set_eta(self, state: IterationState) -> None:
         """Soft-constraint cost eta eps^2 (time terms only under their DC model)."""
@@ -721,6 +724,20 @@ class DynamicsProblem:
 
     def A(self) -> sp.csc_matrix:
         return self.A_assembler.csc()
+
+    def _update_relaxation_cost(self, state: IterationState) -> None:
+        """Linear tie-breaker cost w (aux - lin(p)) at the current linearization point."""
+        w = self.relaxation_weight
+        self.q_relax[:] = 0.0
+        self.q_relax_time[:] = 0.0
+        for terms in self.bilinear:
+            q = self.q_relax if terms is self.cross else self.q_relax_time
+            if self.soft:
+                q[terms.eps_a] -= w
+                q[terms.eps_b] -= w
+            else:
+                support = terms.support(state.x_val)
+                q += np.bincount(support.cols, weights=w * support.vals, minlength=q.size)
 
     def q(self) -> np.ndarray:
         q = self.q_task + self.q_relax

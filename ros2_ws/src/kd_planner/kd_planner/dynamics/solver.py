@@ -73,7 +73,8 @@ class DynamicsReport:
         residual: e of the returned iterate;
         residual_components: (e_r, e_l, e_k) of the returned iterate.
         objective: cost (4a) of the returned iterate (heuristic terms excluded).
-        solve_sec: wall time of the whole solve (assembly included); sec_per_iteration: mean
+        solve_sec: wall time of the whole solve (assembly included); solve_cpu_sec: CPU time of
+            this process for it (the wall time of a loaded machine overstates it); sec_per_iteration: mean
             wall time of one convex iteration (update + Clarabel + residual).
         solver_statuses: Clarabel status of every iteration.
         tolerance: the residual tolerance used; variables, constraints: size of the conic program.
@@ -89,6 +90,7 @@ class DynamicsReport:
     residual_components: tuple[float, float, float]
     objective: float
     solve_sec: float
+    solve_cpu_sec: float
     sec_per_iteration: float
     solver_statuses: tuple[str, ...]
     tolerance: float
@@ -171,6 +173,7 @@ def solve_dynamics(
     """
     s = settings or spec.dynamics
     start = time.perf_counter()
+    cpu_start = time.process_time()
     problem = build_dynamics_problem(spec, robot, s, consensus, torque_limits)
     solver = _Clarabel(problem, s.time_limit_sec)
     ext_f = problem.ext_force * robot.mass
@@ -297,7 +300,9 @@ def solve_dynamics(
                 break
         if stage < last_stage:
             limit = s.phase1_iterations
-            if stage_iter + 1 >= limit or (res.value <= 100.0 * s.tolerance and settled):
+            # the nominal stage only prepares the cross products; phase 1 must also settle its cost
+            ready = res.value <= 100.0 * s.tolerance and (settled or stage == 0)
+            if stage_iter + 1 >= limit or ready:
                 stage += 1
                 stage_iter = 0
                 stall = 0
@@ -326,6 +331,7 @@ def solve_dynamics(
         residual_components=components,
         objective=problem.task_objective(x_best),
         solve_sec=solve_sec,
+        solve_cpu_sec=time.process_time() - cpu_start,
         sec_per_iteration=float(np.mean(iter_times)) if iter_times else 0.0,
         solver_statuses=tuple(statuses),
         tolerance=s.tolerance,
