@@ -452,13 +452,26 @@ class FeedbackNode(Node):
         return response
 
 
+def _spin_quietly(executor: SingleThreadedExecutor) -> None:
+    """Spin until shutdown; a shutdown (SIGINT/SIGTERM) ends the thread without a traceback."""
+    try:
+        executor.spin()
+    except (ExternalShutdownException, KeyboardInterrupt):
+        pass
+    except Exception:
+        if rclpy.ok():
+            raise
+
+
 def _spin(node: FeedbackNode) -> None:
     """Spin per ``node.executor_kind`` (see the module docstring)."""
     kind = node.executor_kind
     if kind in ("poll", "split"):
         services = SingleThreadedExecutor(context=node.context)
         services.add_node(node)
-        thread = threading.Thread(target=services.spin, name="feedback_services", daemon=True)
+        thread = threading.Thread(
+            target=_spin_quietly, args=(services,), name="feedback_services", daemon=True
+        )
         thread.start()
         try:
             if kind == "poll":
