@@ -399,3 +399,20 @@ def test_dynamics_optimizer_solves_the_push_recovery_plan(push) -> None:
     solved = solve_dynamics(_motion_spec(sc, dynamic, robot), robot)
     assert solved.report.status == "converged"
     assert np.linalg.norm(solved.trajectory.lmom[-1]) < 0.05 * robot.mass
+
+
+def test_tiny_time_limit_never_hangs() -> None:
+    """A time limit shorter than one relaxation: a flagged incumbent or a SolverFailed, no hang."""
+    from kd_core import SolverFailed
+
+    sc = load_scenario("slope_down")
+    robot = load_robot(sc.robot)
+    settings = replace(sc.settings, time_limit_sec=1e-3)
+    try:
+        result = plan_contacts(sc.terrain, robot, sc.sequence, settings)
+    except SolverFailed as exc:
+        assert exc.status == "time_limit"
+        assert "time_limit_sec=0.001" in str(exc)
+    else:
+        assert result.status == "time_limit"
+        assert result.gap >= 0.0

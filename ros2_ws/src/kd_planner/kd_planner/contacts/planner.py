@@ -14,6 +14,18 @@ dynamics model and solves it with ``branch_and_bound``:
   longer change. Bounds and gaps are those of the last iteration's program
   (exact for that convex model, as in the thesis's solver).
 
+Known limits (measured, see scripts/bench/contacts.py):
+
+* ``single_iteration`` is one convex relaxation: linear momentum, friction and
+  reach are exact, but the relaxed torques (difference of convex quadratics
+  with secant over-estimators over wide force boxes) can create angular
+  momentum cheaply. Choices driven by linear momentum (the gap landing) are
+  right; choices driven by the centre of pressure (push recovery, where the
+  step must go past the capture point) need ``iterative``, whose
+  soft-constraint pull makes the torques consistent (residual (12a) reported).
+* The bounds and gaps of ``iterative`` / ``time_varying`` are exact for the
+  last convexified program, not for the nonconvex problem (4).
+
 Infeasible problems are diagnosed with an elastic copy of the problem in
 which every free contact may leave its surface at a high cost; the contact
 that has to move the most is the one named in the ``InfeasibleProblem``.

@@ -244,7 +244,8 @@ class ContactPlannerSettings:
             (one convex relaxation of the light problem (4), fixed timings),
             "iterative" (sequential convex iterations, fixed timings) or
             "time_varying" (sequential convex iterations with the timesteps as variables).
-        reachability: "linear" (box between successive contacts) or "soc" (circles + yaw sectors).
+        reachability: "linear" (box between successive contacts) or "soc" (circles + yaw sectors;
+            an effector without circles keeps its linear box, with the yaw still free).
         formulation: "hull" (convex-hull / perspective disjunctions) or "big_m" (computed big-M).
         time_step: knot spacing Delta t of the dynamics model [s].
         time_step_range: (2,) Delta_min, Delta_max of the time-varying model [s]
