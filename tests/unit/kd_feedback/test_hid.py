@@ -312,3 +312,27 @@ def test_bad_inputs_raise_helpful_errors():
         hid.solve(state, (Contact("left_sole", "flat"),))
     with pytest.raises(KdError, match="twice"):
         hid.solve(state, feet_contacts(robot), ("FL_FOOT",))
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_fast_objective_matches_generic_objective(name):
+    """Every task's in-place add_qp_objective equals its compute_qp_objective (tol 1e-9)."""
+    robot = load_robot(name)
+    rng = np.random.default_rng(7)
+    hid = HierarchicalInverseDynamics(robot)
+    state = DynamicsState(robot)
+    q, v = random_state(robot, rng)
+    state.update(q, v)
+    set_references(hid, robot, q, rng)
+    feet = feet_contacts(robot)
+    contacts, swing = feet[:-1], (feet[-1].effector,)
+    layout = hid.layout_for(contacts, swing)
+    layout.update(state)
+    hid.force.set_reference(rng.normal(0.0, 10.0, layout.n_force))
+    for task in hid.rank2:
+        H = np.zeros((layout.nx, layout.nx))
+        g = np.zeros(layout.nx)
+        task.add_qp_objective(state, layout, H, g)
+        H_ref, g_ref = task.compute_qp_objective(state, layout)
+        np.testing.assert_allclose(H, H_ref, atol=1e-9, err_msg=task.name)
+        np.testing.assert_allclose(g, g_ref, atol=1e-9, err_msg=task.name)

@@ -64,6 +64,16 @@ class Task(ABC):
         """Residual J x − b at x."""
         return self.compute_jacobian(state, layout) @ x - self.compute_target(state, layout)
 
+    def add_qp_objective(
+        self, state: DynamicsState, layout: VariableLayout, H: np.ndarray, g: np.ndarray
+    ) -> None:
+        """H += JᵀWJ, g −= JᵀWb in place (tasks with a selection-matrix J override this for speed)."""
+        J = self.compute_jacobian(state, layout)
+        b = self.compute_target(state, layout)
+        Jw = J.T * self.weights(layout)
+        H += Jw @ J
+        g -= Jw @ b
+
     def compute_qp_objective(
         self, state: DynamicsState, layout: VariableLayout
     ) -> tuple[np.ndarray, np.ndarray]:

@@ -23,6 +23,9 @@ def _quaternion_to_rotation(quaternion: np.ndarray) -> np.ndarray:
     return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
 
 
+_ANGULAR = np.arange(3, 6)
+
+
 class BaseOrientationTask(Task):
     """PD tracking of the base orientation, 3 rows on the base angular acceleration."""
 
@@ -64,6 +67,14 @@ class BaseOrientationTask(Task):
         """e = log₃(R_d Rᵀ) [rad], world frame."""
         R = _quaternion_to_rotation(state.q[3:7])
         return pin.log3(self.rotation @ R.T)
+
+    def add_qp_objective(
+        self, state: DynamicsState, layout: VariableLayout, H: np.ndarray, g: np.ndarray
+    ) -> None:
+        """J selects q̈[3:6]: H gets w on that diagonal block, g gets −w b."""
+        b = self.compute_target(state, layout)
+        H[_ANGULAR, _ANGULAR] += self.weight
+        g[3:6] -= self.weight * b
 
     def compute_jacobian(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
         return self._get(layout)[0]

@@ -273,11 +273,7 @@ class HierarchicalInverseDynamics:
         for task in self.rank2:
             if task.dimension(layout) == 0:
                 continue
-            J = task.compute_jacobian(state, layout)
-            b = task.compute_target(state, layout)
-            Jw = J.T * task.weights(layout)
-            H += Jw @ J
-            g -= Jw @ b
+            task.add_qp_objective(state, layout, H, g)
         H[problem.diagonal] += problem.reg
 
     @staticmethod

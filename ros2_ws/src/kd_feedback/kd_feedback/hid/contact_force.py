@@ -25,6 +25,7 @@ class ContactForceTask(Task):
         super().__init__(weight)
         self.scale = 1.0 / mass
         self.reference = np.zeros(0)
+        self._index: np.ndarray | None = None
         self._buffers: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
 
     def set_reference(self, wrenches: np.ndarray) -> None:
@@ -42,6 +43,22 @@ class ContactForceTask(Task):
 
     def dimension(self, layout: VariableLayout) -> int:
         return layout.n_force
+
+    def add_qp_objective(
+        self, state: DynamicsState, layout: VariableLayout, H: np.ndarray, g: np.ndarray
+    ) -> None:
+        """J = [0, I/m]: H gets w/m² on the force diagonal, g gets −(w/m) b."""
+        if layout.n_force == 0:
+            return
+        b = self.compute_target(state, layout)
+        idx = (
+            np.arange(layout.nv, layout.nx)
+            if self._index is None or self._index.shape[0] != layout.n_force or self._index[0] != layout.nv
+            else self._index
+        )
+        self._index = idx
+        H[idx, idx] += self.weight * self.scale**2
+        g[layout.nv :] -= (self.weight * self.scale) * b
 
     def compute_jacobian(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
         return self._get(layout)[0]

@@ -60,6 +60,23 @@ class JointPostureTask(Task):
     def dimension(self, layout: VariableLayout) -> int:
         return self.num_joints
 
+    def add_qp_objective(
+        self, state: DynamicsState, layout: VariableLayout, H: np.ndarray, g: np.ndarray
+    ) -> None:
+        """J selects q̈[6:nv]: H gets w on that diagonal block, g gets −w b."""
+        b = self.compute_target(state, layout)
+        nv = layout.nv
+        idx = self._diagonal(nv)
+        H[idx, idx] += self.weight
+        g[6:nv] -= self.weight * b
+
+    def _diagonal(self, nv: int) -> np.ndarray:
+        cached = self.__dict__.get("_diag")
+        if cached is None or cached.shape[0] != nv - 6:
+            cached = np.arange(6, nv)
+            self._diag = cached
+        return cached
+
     def compute_jacobian(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
         return self._get(layout)[0]
 
