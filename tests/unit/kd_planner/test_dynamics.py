@@ -384,3 +384,50 @@ def test_every_shipped_motion_converges(motion: str, heuristic: str) -> None:
     result = solve_dynamics(spec, load_robot(robot_name), settings=settings)
     assert result.report.converged, (motion, heuristic, result.report.residual_history)
     assert result.report.residual <= spec.dynamics.tolerance
+
+
+def test_retimed_contact_plan_follows_the_optimized_knots() -> None:
+    spec, result = solve(JUMP, time_optimization=True)
+    traj = result.trajectory
+    assert traj.nominal_times is not None
+    np.testing.assert_allclose(traj.nominal_times, np.arange(spec.knots + 1) * spec.dt)
+    plan = traj.retimed_contact_plan(spec.contact_plan)
+    for nominal, retimed in zip(spec.contact_plan.phases, plan.phases):
+        k_start, k_end = round(nominal.t_start / spec.dt), round(nominal.t_end / spec.dt)
+        assert retimed.t_start == pytest.approx(traj.times[k_start])
+        assert retimed.t_end == pytest.approx(traj.times[k_end])
+        assert retimed.effector == nominal.effector and retimed.surface == nominal.surface
+
+
+def harsh_tilted_stairs() -> MotionSpec:
+    """The mu = 0.25 tilted stair with a steeper tread (0.5 rad) and 2 s single supports."""
+    data = yaml.safe_load(load_motion("talos", "stairs_tilted_low_friction").text)
+    data["knots"]["count"] = 72
+    for surface in data["terrain"]:
+        if "roll" in surface:
+            surface["roll"] = 0.5
+    right, left = data["contacts"]["right_sole"], data["contacts"]["left_sole"]
+    right[1].update(t_start=1.8, t_end=3.8)
+    right[2].update(t_start=5.0, t_end=7.2)
+    left[1].update(t_start=3.4, t_end=5.4)
+    left[2].update(t_start=6.6, t_end=7.2)
+    data["dynamics"].update(
+        heuristic="soft_constraint", max_iterations=60, time_limit_sec=600.0, weights={"com_height": 100.0}
+    )
+    return parse_motion(yaml.safe_dump(data), source="harsh_tilted_stairs")
+
+
+def test_time_optimization_finds_the_tilted_stairs_motion_fixed_time_cannot() -> None:
+    """Thesis Fig. 12: on tilted treads with mu = 0.25 only the time-optimal problem is feasible."""
+    spec = harsh_tilted_stairs()
+    robot = load_robot("talos")
+    with pytest.raises(InfeasibleProblem) as info:
+        solve_dynamics(spec, robot, settings=dataclasses.replace(spec.dynamics, time_optimization=False))
+    assert "Infeasible" in info.value.status
+    result = solve_dynamics(spec, robot)
+    assert result.report.residual <= spec.dynamics.tolerance  # dynamically consistent (12a)
+    traj = result.trajectory
+    on_tread = traj.times[int(round(4.6 / spec.dt))] - traj.times[int(round(2.2 / spec.dt))]
+    assert on_tread < 0.8 * 2.4  # it crosses the tread faster than the nominal 2.4 s
+    assert spec.targets.com is not None
+    np.testing.assert_allclose(traj.com[-1], spec.targets.com, atol=0.02)

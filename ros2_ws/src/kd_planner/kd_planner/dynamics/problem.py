@@ -837,6 +837,7 @@ class DynamicsProblem:
             times=times, com=com, lmom=lmom, amom=amom, effectors=self.effectors, forces=forces,
             cops=cops, torques=torques, effector_positions=positions,
             effector_orientations=orientations, contact_active=active, mass=m,
+            nominal_times=np.arange(N + 1) * self.dt,
         )  # fmt: skip
 
 

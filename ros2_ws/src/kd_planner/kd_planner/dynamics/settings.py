@@ -109,7 +109,7 @@ class DynamicsSettings:
     phase1_iterations: int = 10
     tolerance: float = 1.0e-4
     objective_tolerance: float = 1.0e-2
-    time_limit_sec: float = 30.0
+    time_limit_sec: float = 60.0
     trust_region_sigma0: float = 0.01
     trust_region_decay: float = 0.3
     soft_eta_phase1: float = 1.0e4

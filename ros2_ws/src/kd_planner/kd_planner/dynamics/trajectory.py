@@ -11,9 +11,11 @@ flat contacts, zero for point contacts), so the momentum rates are (3), (4b):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+
+from kd_core.plan import ContactPhase, ContactPlan
 
 
 @dataclass
@@ -32,6 +34,8 @@ class CentroidalTrajectory:
         effector_orientations: (N, E, 4) quaternions (x, y, z, w).
         contact_active: (N, E) bool.
         mass: robot mass [kg].
+        nominal_times: (N,) knot times of the motion file (k dt) before time optimization [s],
+            or None when unknown (then equal to ``times``).
     """
 
     times: np.ndarray
@@ -46,6 +50,7 @@ class CentroidalTrajectory:
     effector_orientations: np.ndarray
     contact_active: np.ndarray
     mass: float
+    nominal_times: np.ndarray | None = field(default=None)
 
     @property
     def num_knots(self) -> int:
@@ -55,3 +60,27 @@ class CentroidalTrajectory:
     def timesteps(self) -> np.ndarray:
         """(N-1,) optimized timesteps Delta_t [s]."""
         return np.diff(self.times)
+
+    def retime(self, t_nominal: float | np.ndarray) -> np.ndarray:
+        """Optimized time of nominal time(s) ``t_nominal`` [s] (piecewise linear between knots).
+
+        With time optimization (4f) the knots keep their index but move in time; a contact
+        phase given in nominal time therefore starts and ends at ``retime(t)``.
+        """
+        nominal = self.times if self.nominal_times is None else self.nominal_times
+        return np.interp(np.asarray(t_nominal, dtype=float), nominal, self.times)
+
+    def retimed_contact_plan(self, plan: ContactPlan) -> ContactPlan:
+        """``plan`` (nominal times) with every phase's t_start / t_end mapped by ``retime``."""
+        phases = [
+            ContactPhase(
+                p.effector,
+                float(self.retime(p.t_start)),
+                float(self.retime(p.t_end)),
+                p.position,
+                p.orientation,
+                p.surface,
+            )  # fmt: skip
+            for p in plan.phases
+        ]
+        return ContactPlan(tuple(phases), robot=plan.robot)
