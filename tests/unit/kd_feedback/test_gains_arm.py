@@ -23,8 +23,10 @@ def _one_blas_thread():
         yield
 
 
-def via_gains(sigma: float, form: str = "exact", **noise: float) -> list[float]:
-    problem = TwoLinkArmProblem(**noise)
+def via_gains(
+    sigma: float, form: str = "exact", process_noise: float = 0.0, measurement_noise: float = 0.0
+) -> list[float]:
+    problem = TwoLinkArmProblem(process_noise=process_noise, measurement_noise=measurement_noise)
     result = solve_risk_sensitive(problem, RiskSensitiveSettings(sigma=sigma, form=form))
     assert result.converged, result.status
     return problem.gain_norms_at_viapoints(result.L)[:3]
@@ -87,29 +89,35 @@ def test_measured_measurement_noise_trend_on_the_arm() -> None:
     r"""Pins the measured Fig. 34 (right) behaviour of the faithful algorithm (see the benchmark).
 
     Iterated and nonlinear, nominal re-optimized at every level, exact form, process noise
-    omega = 1e-3, Sigma_0 = 0:
+    omega = 1e-3, Sigma_0 = 0. The thesis's "lower gains under measurement noise" is *not*
+    reproduced at the via points, for either sign of sigma:
 
-    - risk averse (sigma = 1): the via-point gains *rise* strictly but weakly with the measurement
-      noise (less than 2 % from Gamma = 0 to 3e-4), and Gamma = 1e-3 breaks down. The thesis's
-      "lower gains under measurement noise" is not reproduced. Measurement noise reaches the gains
-      through the two first-order terms of M-hat (``diagnostics.noise_terms``): the direct term
-      sigma r_xh^T beta r_xh with beta = K D Gamma D^T K^T stays below 1 % of the process term
-      (K shrinks as Gamma grows, so beta = K Gamma K^T stays small), while the x-x_hat coupling
-      blocks make the x rows of S, r_x, grow as the estimate gets worse, so the process term
-      sigma r_x^T alpha r_x grows: that is what raises the gains.
-    - risk seeking (sigma = -1): the same coupling shrinks |r_x|; at large Gamma (1e-2 against 1e-3)
-      the gains fall at every via point, the thesis's direction, by well under 1 %.
+    - risk averse (sigma = 1): the via-point gains rise strictly but weakly with Gamma (less than
+      2 % from Gamma = 0 to 3e-4), and Gamma = 1e-3 breaks down (sigma_max about 0.88).
+    - risk seeking (sigma = -1): no breakdown; the via-point gains also rise, by less than 1 % up to
+      Gamma = 1e-2.
+    - sigma = 0: no effect at all (separation; ``test_sigma_zero_gains_do_not_depend...``).
+
+    Which terms drive it (``diagnostics.noise_terms``, checked in the next test): Gamma reaches the
+    gains only through M-hat = M + sigma r_x^T alpha r_x + sigma r_xh^T beta r_xh. The direct term
+    with beta = K D Gamma D^T K^T stays below 1 % of the process term (the Kalman gain shrinks as
+    Gamma grows, so beta stays small); the x-x_hat coupling blocks of S make the x rows r_x grow
+    as the estimate degrades, and the process term that they weight moves the gains. The only
+    decrease measured is at the goal step (well under 0.1 %), where S_N has no x_hat block, so it
+    comes from the re-optimized nominal, not from the recursion.
     """
     levels = [0.0, 1e-5, 1e-4, 3e-4]
-    norms = np.array([via_gains(1.0, process_noise=1e-3, measurement_noise=g) for g in levels])
-    assert np.all(np.diff(norms, axis=0) > 0.0), norms
-    assert np.all(norms[-1] < 1.02 * norms[0])
+    averse = np.array([via_gains(1.0, process_noise=1e-3, measurement_noise=g) for g in levels])
+    assert np.all(np.diff(averse, axis=0) > 0.0), averse
+    assert np.all(averse[-1] < 1.02 * averse[0])
     with pytest.raises(RiskSensitiveBreakdown) as info:
         via_gains(1.0, process_noise=1e-3, measurement_noise=1e-3)
     assert 0.5 < info.value.sigma_max < 1.0
-    seeking = np.array([via_gains(-1.0, process_noise=1e-3, measurement_noise=g) for g in (1e-3, 1e-2)])
-    assert np.all(seeking[1] < seeking[0]), seeking
-    assert np.all(seeking[1] > 0.99 * seeking[0])
+    seeking = np.array(
+        [via_gains(-1.0, process_noise=1e-3, measurement_noise=g) for g in (0.0, 1e-4, 1e-3, 1e-2)]
+    )
+    assert np.all(np.diff(seeking, axis=0) > 0.0), seeking
+    assert np.all(seeking[-1] < 1.01 * seeking[0])
 
 
 def test_measurement_noise_acts_through_the_process_term_not_beta() -> None:

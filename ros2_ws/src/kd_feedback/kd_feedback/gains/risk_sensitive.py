@@ -17,7 +17,9 @@ a test on (23) would reject the risk-sensitive steps. The merit of a trajectory 
 the risk-sensitive cost of executing it with its own locally optimal feedback L and no
 feedforward, evaluated on its own linearization (``BackwardPassResult.merit``); a step is
 accepted when the merit decreases. The candidate's linearization and backward pass are the
-next iteration's, so the test costs nothing extra once a step is accepted.
+next iteration's, so the test costs nothing extra once a step is accepted. For sigma = 0 the
+merit is the deterministic cost (23), as in iLQR/iLQG: the risk-neutral nominal is then
+independent of the noise (certainty equivalence), and candidates cost only a rollout.
 
 Breakdown. If the nominal cannot be evaluated because :math:`I - \sigma M` is not positive
 definite (see ``backward_pass``), the risk-sensitive problem has no solution at this sigma;
@@ -115,7 +117,8 @@ class RiskSensitiveResult:
         l: (N, m) remaining feedforward step (about zero at convergence).
         K: (N, n, p) estimation gains; Sigma: (N+1, n, n) estimation covariances.
         S: (N+1, 2n, 2n) value Hessians on the extended state.
-        cost: deterministic cost (23) of the nominal; merit: its risk-sensitive merit.
+        cost: deterministic cost (23) of the nominal; merit: its risk-sensitive merit (the cost for
+            sigma = 0).
         iterations, converged, status, regularization, solve_time_sec, merit_history.
     """
 
@@ -239,10 +242,10 @@ def solve_risk_sensitive(
     settings.validate()
     start = time.perf_counter()
     if settings.warm_start and settings.sigma != 0.0 and settings.max_iterations > 0:
-        neutral = solve_risk_sensitive(
+        warm = solve_risk_sensitive(
             problem, replace(settings, sigma=0.0, warm_start=False), initial_controls=initial_controls
         )
-        initial_controls = neutral.controls
+        initial_controls = warm.controls
     controls = problem.clip_controls(
         np.array(problem.initial_controls() if initial_controls is None else initial_controls, dtype=float)
     )
@@ -266,7 +269,13 @@ def solve_risk_sensitive(
                 raise SolverFailed(
                     f"H + lambda I indefinite at knot {exc.knot} up to lambda={settings.regularization_max:g}"
                 ) from None
-    history = [bp.merit]
+    neutral = settings.sigma == 0.0
+
+    def merit_of(x: np.ndarray, u: np.ndarray, backward: BackwardPassResult) -> float:
+        return problem.total_cost(x, u) if neutral else backward.merit
+
+    merit = merit_of(states, controls, bp)
+    history = [merit]
     converged = False
     status = "max_iterations"
     iterations = 0
@@ -276,7 +285,7 @@ def solve_risk_sensitive(
             status = "time_limit"
             break
         expected_full = -(bp.dV[0] + bp.dV[1])
-        if expected_full < settings.tolerance * (1.0 + abs(bp.merit)):
+        if expected_full < settings.tolerance * (1.0 + abs(merit)):
             converged, status = True, "converged (predicted decrease below tolerance)"
             break
         accepted = None
@@ -286,13 +295,16 @@ def solve_risk_sensitive(
                 continue
             if np.max(np.abs(cand_x)) > settings.divergence_limit:
                 continue
+            if neutral and not problem.total_cost(cand_x, cand_u) < merit:
+                continue
             try:
                 with np.errstate(all="raise"):
                     cand = _evaluate(problem, cand_x, cand_u, settings, lam)
             except _CANDIDATE_FAILURES:
                 continue
-            if cand[2].merit < bp.merit:
-                accepted = (cand_x, cand_u, cand)
+            cand_merit = merit_of(cand_x, cand_u, cand[2])
+            if cand_merit < merit:
+                accepted = (cand_x, cand_u, cand, cand_merit)
                 break
         if accepted is None:
             lam = max(settings.regularization_min, lam * settings.regularization_factor)
@@ -305,14 +317,14 @@ def solve_risk_sensitive(
                 status = "regularized backward pass failed"
                 break
             continue
-        old_merit = bp.merit
-        states, controls, (model, estimator, bp) = accepted
-        history.append(bp.merit)
-        decrease = old_merit - bp.merit
+        old_merit = merit
+        states, controls, (model, estimator, bp), merit = accepted
+        history.append(merit)
+        decrease = old_merit - merit
         lam = lam / settings.regularization_factor
         if lam < settings.regularization_min:
             lam = 0.0
-        if decrease < settings.tolerance * (1.0 + abs(bp.merit)):
+        if decrease < settings.tolerance * (1.0 + abs(merit)):
             converged, status = True, "converged (merit decrease below tolerance)"
             break
     # Final gains at the final nominal with the final regularization.
@@ -323,7 +335,7 @@ def solve_risk_sensitive(
             pass
     return RiskSensitiveResult(
         states=states, controls=controls, L=bp.L, l=bp.l, K=estimator.K, Sigma=estimator.Sigma, S=bp.S,
-        free=bp.free, cost=problem.total_cost(states, controls), merit=bp.merit, iterations=iterations,
+        free=bp.free, cost=problem.total_cost(states, controls), merit=merit, iterations=iterations,
         converged=converged, status=status, regularization=lam,
         solve_time_sec=time.perf_counter() - start, sigma=settings.sigma, form=settings.form,
         merit_history=tuple(history),
