@@ -32,8 +32,8 @@ class SubscriptionPoller:
         with context.handle:  # type: ignore[union-attr]
             self._wait_set = _rclpy.WaitSet(len(self.subscriptions), 0, 0, 0, 0, 0, context.handle)
 
-    def wait(self, timeout_sec: float) -> bool:
-        """Wait up to ``timeout_sec`` (wall) for data on any subscription; True if some is ready.
+    def wait(self, timeout_sec: float) -> list[Subscription]:
+        """Wait up to ``timeout_sec`` (wall) for data; the subscriptions that have some (maybe none).
 
         A wait that finds data ready costs ~10 us; one that times out with a
         zero timeout ~100 us (rmw_fastrtps), so callers wait with real timeouts.
@@ -49,7 +49,8 @@ class SubscriptionPoller:
                 for h in handles:
                     wait_set.add_subscription(h)
                 wait_set.wait(timeout_ns)
-                return bool(wait_set.get_ready_entities("subscription"))
+                ready = set(wait_set.get_ready_entities("subscription"))
+                return [s for s, h in zip(self.subscriptions, handles) if h.pointer in ready]
             finally:
                 for h in handles:
                     h.__exit__(None, None, None)
@@ -61,14 +62,18 @@ class SubscriptionPoller:
             taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
         return None if taken is None else taken[0]
 
-    def dispatch(self) -> int:
-        """Take every pending message and run its subscription's callback; returns how many."""
+    def dispatch(self, ready: list[Subscription] | None = None) -> int:
+        """Take one message of each ``ready`` subscription (default: all) and run its callback.
+
+        Returns how many callbacks ran. One take per readiness keeps the cost
+        at one ``take_message`` per message (a take that finds nothing costs as
+        much as one that finds a message); remaining messages make the next
+        ``wait`` return at once.
+        """
         count = 0
-        for subscription in self.subscriptions:
-            while True:
-                msg = self.take(subscription)
-                if msg is None:
-                    break
+        for subscription in self.subscriptions if ready is None else ready:
+            msg = self.take(subscription)
+            if msg is not None:
                 subscription.callback(msg)
                 count += 1
         return count

@@ -108,8 +108,9 @@ def run(node: PostureHoldNode, executor: SingleThreadedExecutor) -> None:
     poller = SubscriptionPoller(node.context, node.subscriptions_fast)
     next_spin = 0.0
     while node.context.ok():
-        if poller.wait(0.05):
-            poller.dispatch()
+        ready = poller.wait(0.05)
+        if ready:
+            poller.dispatch(ready)
         now = time.monotonic()
         if now >= next_spin:
             executor.spin_once(timeout_sec=0.0)

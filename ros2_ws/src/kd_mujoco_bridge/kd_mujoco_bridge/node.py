@@ -79,7 +79,7 @@ STATUS_QOS = QoSProfile(
     reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
 )
 _PUBLISHER_CHECK_SEC = 0.1
-_SERVICE_PERIOD_SEC = 0.01
+_SERVICE_PERIOD_SEC = 0.05  # spinning the executor costs ~1 ms of CPU: at most 20 times per second
 
 
 def _stamp(msg_stamp: Any, time_ns: int) -> None:
@@ -183,6 +183,7 @@ class MujocoBridge(Node):
         self._status_wall = time.monotonic()
         self._status_sim_ns = 0
         self._listened = {"clock": True, "base": True, "contacts": True, "joints": True}
+        self._joint_velocity = np.zeros(self.robot.num_joints)
         self.get_logger().info(
             f"mujoco_bridge: robot={robot_name} mode={mode} terrain="
             f"{'floor plane' if terrain is None else terrain.names()} nq={self.robot.nq}"
@@ -321,6 +322,7 @@ class MujocoBridge(Node):
     def publish_state(self) -> None:
         """Publish /clock, /base_state, /contact_wrenches, /joint_states (this order) for sim time t."""
         q, v = self.simulator.state()
+        self._joint_velocity = v[6:]
         t = self.time_ns
         listened = self._listened
         if listened["clock"]:
@@ -397,8 +399,8 @@ class MujocoBridge(Node):
 
     # ------------------------------------------------------------------ stepping
     def step_once(self) -> None:
-        _, v = self.simulator.state()
-        selection = self.gate.select(self.time_ns, v[6:])
+        """One step from the state last published (``publish_state`` always runs first)."""
+        selection = self.gate.select(self.time_ns, self._joint_velocity)
         self.simulator.step(selection.torque)
         self.time_ns += self.dt_ns
         self.steps += 1
@@ -434,11 +436,11 @@ class MujocoBridge(Node):
                 target = pace_origin_wall + (self.time_ns + self.dt_ns - pace_origin_ns) * 1e-9
                 while context.ok():
                     remaining = target - time.monotonic()
-                    if remaining <= 0.0:
+                    ready = poller.wait(max(remaining, 0.0))  # polls at least once per step
+                    if ready:
+                        poller.dispatch(ready)
+                    if remaining <= 0.0 or self.state_changed:
                         break
-                    if poller.wait(remaining):
-                        poller.dispatch()
-                poller.dispatch()
                 if time.monotonic() - target > 0.1:  # fell far behind: do not try to catch up
                     pace_origin_wall, pace_origin_ns = time.monotonic(), self.time_ns
             else:
@@ -447,8 +449,9 @@ class MujocoBridge(Node):
                     remaining = deadline - time.monotonic()
                     if remaining <= 0.0:
                         break
-                    if poller.wait(min(remaining, _SERVICE_PERIOD_SEC)):
-                        poller.dispatch()
+                    ready = poller.wait(min(remaining, _SERVICE_PERIOD_SEC))
+                    if ready:
+                        poller.dispatch(ready)
                     elif time.monotonic() >= next_service:
                         executor.spin_once(timeout_sec=0.0)
                         next_service = time.monotonic() + _SERVICE_PERIOD_SEC
