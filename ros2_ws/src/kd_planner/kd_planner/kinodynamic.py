@@ -46,8 +46,10 @@ class KinodynamicSettings:
         amom_tolerance: angular momentum mismatch tolerance, ||dk|| / m [m^2/s].
         consensus_com_weight, consensus_lmom_weight, consensus_amom_weight: weights
             of phi_consensus in (4a) (normalized units of the dynamics weights).
-        torque_limits: add the linearized joint-torque rows to the dynamics passes
-            after the first (requires the dynamics' torque-limit builder).
+        torque_limits: add the joint-torque rows of Sec. 3.4.1.4, linearized around the
+            last whole-body trajectory, to every dynamics pass after the first; the
+            loop then also requires the planned joint torques within the limits.
+        torque_limit_scale: fraction of robot.tau_max used by those rows, in (0, 1].
     """
 
     iterations: int = 4
@@ -58,6 +60,7 @@ class KinodynamicSettings:
     consensus_lmom_weight: float = 1e2
     consensus_amom_weight: float = 1e3
     torque_limits: bool = False
+    torque_limit_scale: float = 0.9
 
     def __post_init__(self) -> None:
         if isinstance(self.iterations, bool) or not isinstance(self.iterations, int):
@@ -68,6 +71,10 @@ class KinodynamicSettings:
             value = getattr(self, name)
             if not (1e-6 <= value <= 10.0):
                 raise InvalidMotion(f"kinodynamic.{name}={value!r} is out of range [1e-06, 10]")
+        if not (0.0 < self.torque_limit_scale <= 1.0):
+            raise InvalidMotion(
+                f"kinodynamic.torque_limit_scale={self.torque_limit_scale!r} is out of range (0, 1]"
+            )
         for name in ("consensus_com_weight", "consensus_lmom_weight", "consensus_amom_weight"):
             value = getattr(self, name)
             if not (0.0 <= value <= 1e9):
@@ -131,7 +138,7 @@ def plan_motion(
         InfeasibleProblem: dynamics infeasible, or an effector target unreachable
             (the message names the effector and knot).
     """
-    from kd_planner.dynamics import ConsensusTarget, solve_dynamics
+    from kd_planner.dynamics import ConsensusTarget, build_torque_limit_rows, solve_dynamics
 
     say = progress or (lambda line: None)
     if spec.robot != robot.name:
@@ -153,6 +160,8 @@ def plan_motion(
     dynamics_sec = 0.0
     kinematics_sec = 0.0
     consensus = None
+    torque_rows = None
+    torque_excess = 0.0
     dyn = None
     kin: KinematicsResult | None = None
     errors = (np.inf, np.inf, np.inf)
@@ -162,7 +171,13 @@ def plan_motion(
     for it in range(kd_settings.iterations):
         iterations = it + 1
         t0 = time.perf_counter()
-        dyn = solve_dynamics(spec, robot, consensus=consensus, warm_start=dyn.trajectory if dyn else None)
+        dyn = solve_dynamics(
+            spec,
+            robot,
+            consensus=consensus,
+            torque_limits=torque_rows,
+            warm_start=dyn.trajectory if dyn else None,
+        )
         dynamics_sec += time.perf_counter() - t0
         traj = dyn.trajectory
         say(
@@ -186,8 +201,17 @@ def plan_motion(
             f"CoM {errors[0] * 100:.2f} cm, l/m {errors[1]:.3f} m/s, k/m {errors[2]:.4f} m^2/s, "
             f"slip {kin.report.contact_slip_max_m * 1000:.2f} mm"
         )
+        if kd_settings.torque_limits:
+            torque_rows = build_torque_limit_rows(
+                robot, kin.q, kin.v, kin.a, traj.effectors, scale=kd_settings.torque_limit_scale
+            )
+            torque_excess = _torque_excess(torque_rows, traj, robot)
+            say(
+                f"[{spec.name}] pass {iterations}: joint torque excess over the limits {torque_excess:.3f} N m"
+            )
         if (
-            errors[0] <= kd_settings.com_tolerance_m
+            torque_excess <= 1e-6
+            and errors[0] <= kd_settings.com_tolerance_m
             and errors[1] <= kd_settings.lmom_tolerance
             and errors[2] <= kd_settings.amom_tolerance
         ):
@@ -208,6 +232,18 @@ def plan_motion(
     return _motion_plan(
         spec, robot, dyn, kin, errors, iterations, status, dynamics_sec, kinematics_sec, total
     )
+
+
+def _torque_excess(rows: Any, traj: Any, robot: RobotModel) -> float:
+    """max_t,j (|tau_j,t| - tau_max,j)_+ [N m] of the plan's wrenches on the whole-body motion (full limits)."""
+    forces = np.asarray(traj.forces, dtype=float)
+    moments = np.cross(np.asarray(traj.cops) - np.asarray(traj.effector_positions), forces) + np.asarray(
+        traj.torques
+    )
+    idx = [list(traj.effectors).index(e) for e in rows.effectors]
+    tau = rows.joint_torques(forces[:, idx], moments[:, idx])
+    limit = robot.tau_max[rows.joints]
+    return float(np.max(np.maximum(np.abs(tau) - limit, 0.0), initial=0.0))
 
 
 def _motion_plan(
