@@ -124,6 +124,10 @@ def _clarabel_settings(time_limit: float) -> clarabel.DefaultSettings:
     s.tol_gap_abs = 1e-7
     s.tol_gap_rel = 1e-7
     s.tol_feas = 1e-7
+    # The variables are already normalized (settings module); Clarabel's equilibration would be
+    # computed once for the first iteration's data and then reused by every data update, and
+    # switching it off saved ~15% of the time per iteration on the 100-knot TALOS walk.
+    s.equilibrate_enable = False
     return s
 
 
