@@ -45,6 +45,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 import proxsuite
 
 from kd_core.errors import KdError
@@ -95,10 +96,12 @@ class HidSettings:
     max_iter: int = 2000
     fast_path_max_iter: int = 200
     level1_task_blend: float = 1e-3
+    eps_primal_infeasibility: float = 1e-12
+    fast_path_eps_primal_infeasibility: float = 1e-4
     exact_tolerance: float = 1e-7
     failure_violation: float = 1e-4
     saturation_tolerance: float = 1e-3
-    infeasible_momentum_residual: float = 0.5
+    infeasible_momentum_residual: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("regularization", "eps_abs", "friction", "torque_limit_scale"):
@@ -182,6 +185,10 @@ class _Problem:
         qp.settings.verbose = False
         qp.settings.compute_timings = False
         qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        # proxsuite's default primal-infeasibility threshold (1e-4) declares feasible problems of this
+        # size and scaling infeasible (seen on Solo12 trot ticks whose free-fall point is feasible);
+        # level 1 and the level-2 refinement are feasible by construction, so only a tiny threshold
+        qp.settings.eps_primal_inf = settings.eps_primal_infeasibility
         return qp
 
 
@@ -224,6 +231,8 @@ class HierarchicalInverseDynamics:
             self.swing,
         )
         self._problems: dict[tuple, _Problem] = {}
+        self._zero_tau = np.zeros(self.nv)
+        self._aba_data = robot.model.createData()  # free-fall guess without touching the tick's data
 
     # -- configuration -------------------------------------------------------------------------
 
@@ -285,7 +294,7 @@ class HierarchicalInverseDynamics:
             worst = max(worst, float(np.max(problem.l - Cx)), float(np.max(Cx - problem.u)))
         return worst
 
-    def _solve_qp(self, problem: _Problem, level: int, H, g, A, b, guess=None):  # type: ignore[no-untyped-def]
+    def _solve_qp(self, problem: _Problem, level: int, H, g, A, b, guess=None, cold=False):  # type: ignore[no-untyped-def]
         """Solve one level; warm start from the previous solve of this level if it succeeded,
         from ``guess`` (primal) if given, else cold (a failed result must not seed the next)."""
         qp = problem.qp1 if level == 1 else problem.qp2
@@ -307,7 +316,7 @@ class HierarchicalInverseDynamics:
         if guess is not None:
             qp.settings.initial_guess = guesses.WARM_START
             qp.solve(guess, None, None)
-        elif started and not healthy:
+        elif cold or (started and not healthy):
             qp.settings.initial_guess = guesses.EQUALITY_CONSTRAINED_INITIAL_GUESS
             qp.solve()
         else:
@@ -354,9 +363,13 @@ class HierarchicalInverseDynamics:
         self._build_rank2_objective(state, layout, problem)
         levels = 1
         # Fast path: rank 1 met exactly (its optimum is zero), then one QP is the whole cascade.
+        # the exact attempt may be infeasible for real: detect it early and cheaply
         problem.qp2.settings.max_iter = s.fast_path_max_iter if layout.n_force else s.max_iter
+        if layout.n_force:
+            problem.qp2.settings.eps_primal_inf = s.fast_path_eps_primal_infeasibility
         res2 = self._solve_qp(problem, 2, problem.H, problem.g, A2, b2)
         problem.qp2.settings.max_iter = s.max_iter
+        problem.qp2.settings.eps_primal_inf = s.eps_primal_infeasibility
         iterations += int(res2.info.iter)
         exact = res2.info.status == _SOLVED and self._violation(problem, A2, b2, res2.x) <= s.exact_tolerance
         if layout.n_force and not exact:
@@ -370,8 +383,15 @@ class HierarchicalInverseDynamics:
             np.dot(J1.T, stance_target, out=g)
             g *= -1.0
             g += s.level1_task_blend * problem.g
-            res1 = self._solve_qp(problem, 1, H, g, A0, b0)
+            # Level 1 is always feasible: free fall (q̈ = ABA(q, q̇, 0), λ = 0, τ = 0) satisfies every
+            # hard row. Start from that point, so proxsuite never sees an infeasible warm start.
+            feasible = np.zeros(layout.nx)
+            feasible[:nv] = pin.aba(state.model, self._aba_data, state.q, state.v, self._zero_tau)
+            res1 = self._solve_qp(problem, 1, H, g, A0, b0, guess=feasible)
             iterations += int(res1.info.iter)
+            if res1.info.status != _SOLVED:  # retry once from the equality-constrained guess
+                res1 = self._solve_qp(problem, 1, H, g, A0, b0, cold=True)
+                iterations += int(res1.info.iter)
             if res1.info.status != _SOLVED:
                 success, status = False, f"level 1: {res1.info.status.name}"
             x1 = res1.x.copy()
@@ -407,10 +427,11 @@ class HierarchicalInverseDynamics:
         momentum_residual = math.sqrt(float(r2 @ r2)) / self.mass
         limit = self.torque_limits.tau_max
         torque_saturated = bool(np.any(np.abs(tau) >= limit * (1.0 - s.saturation_tolerance)))
+        # In flight the momentum rate is gravity whatever the reference: not a saturation.
         saturated = (
             torque_saturated
             or stance_residual > 1e3 * s.exact_tolerance
-            or momentum_residual > s.infeasible_momentum_residual
+            or (layout.n_force > 0 and momentum_residual > s.infeasible_momentum_residual)
         )
         return HidSolution(
             success=success,
