@@ -227,6 +227,14 @@ def test_jump_physics(heuristic: str, time_optimization: bool) -> None:
         np.testing.assert_allclose((traj.lmom[t] - traj.lmom[t - 1]) / dt, traj.mass * G, atol=1e-6)
         np.testing.assert_allclose(traj.amom[t], traj.amom[t - 1], atol=1e-9)
     assert traj.com[:, 2].max() > spec.com0[2] + 0.02  # it does leave the ground
+    # inactive effectors hold their last contact location (the take-off footholds)
+    takeoff = traj.effector_positions[knots[0] - 1]
+    np.testing.assert_allclose(traj.effector_positions[knots], np.broadcast_to(takeoff, (knots.size, 4, 3)))
+    # and the first knot holds the initial stance
+    for ei, name in enumerate(traj.effectors):
+        np.testing.assert_allclose(
+            traj.effector_positions[0, ei], spec.contact_plan.phases_of(name)[0].position
+        )
 
 
 @pytest.mark.parametrize("heuristic", ["trust_region", "soft_constraint"])

@@ -812,22 +812,19 @@ class DynamicsProblem:
         active[t, e] = True
         # positions / orientations: phase pose in contact, last (else next) contact otherwise
         quats = np.array([np.asarray(ph.orientation) for ph in self.phases]).reshape(-1, 4)
-        for ei in range(E):
-            idx = self.phase_at[:, ei].copy()
-            known = np.nonzero(idx >= 0)[0]
-            if known.size == 0:
-                continue
-            # forward fill, then back fill
-            fill = idx.copy()
-            for kk in range(N + 1):
-                if fill[kk] < 0 and kk > 0 and fill[kk - 1] >= 0:
-                    fill[kk] = fill[kk - 1]
-            first = fill[known[0]]
-            fill[: known[0]] = first
-            positions[:, ei] = p[fill]
-            orientations[:, ei] = quats[fill]
-            inactive = ~active[:, ei]
-            cops[inactive, ei] = contact_points[fill[inactive]]
+        # forward fill (last contact), then back fill before the first one (next contact)
+        knots = np.arange(N + 1)[:, None]
+        has = self.phase_at >= 0  # (N + 1, E)
+        last = np.maximum.accumulate(np.where(has, knots, -1), axis=0)
+        first = np.where(has.any(axis=0), np.argmax(has, axis=0), 0)
+        source = np.where(last >= 0, last, first[None, :])  # knot whose phase is used
+        fill = self.phase_at[source, np.arange(E)[None, :]]  # (N + 1, E), -1 if never in contact
+        used = fill >= 0
+        safe = np.where(used, fill, 0)
+        positions[used] = p[safe][used]
+        orientations[used] = quats[safe][used]
+        inactive = used & ~active
+        cops[inactive] = contact_points[safe][inactive]
         # knot 0: wrenches of knot 1 where the effector is in contact at t = 0
         active[0] = self.phase_at[0] >= 0
         forces[0] = np.where(active[0][:, None], forces[1], 0.0)
