@@ -83,11 +83,23 @@ def wait_sim_time(client: Client, samples: Samples, t: float, timeout_sec: float
     )
 
 
+def wait_for_controller(client: Client, samples: Samples) -> None:
+    """Until the posture hold answers states (discovery done both ways)."""
+
+    def answering() -> bool:
+        return (
+            len(samples.status) >= 2
+            and samples.status[-1].commands_applied > samples.status[-2].commands_applied
+        )
+
+    assert client.spin_until(answering, 30.0), "the posture hold does not answer the bridge"
+
+
 @pytest.fixture(scope="module")
 def solo() -> Any:
     with bridge_graph("solo12") as graph, Client(graph.domain_id, "bridge_test") as client:
         samples = Samples(client)
-        assert client.spin_until(lambda: bool(samples.status), 10.0)
+        wait_for_controller(client, samples)
         yield graph, client, samples
 
 
@@ -98,6 +110,7 @@ def test_standing_five_seconds_in_lockstep(robot_name: str) -> None:
     q0 = robot.standing_configuration()
     with bridge_graph(robot_name) as graph, Client(graph.domain_id, "bridge_test") as client:
         samples = Samples(client)
+        wait_for_controller(client, samples)
         response = reset(client, q=q0.tolist())
         assert response.success, response.message
         client.spin_for(0.2)
@@ -235,12 +248,14 @@ def test_apply_wrench_velocity_change_is_impulse_over_mass(solo: Any) -> None:
     request.wrench.force = Vector3(x=float(force[0]), y=float(force[1]), z=0.0)
     response = client.call("/mujoco_bridge/apply_wrench", ApplyWrench, request, timeout_sec=10.0)
     assert response.success, response.message
-    t_push = samples.sim_time()
-    samples.base.clear()
+    t_push = float(response.message.split("from t=")[1].split(" s")[0])  # ms resolution
     wait_sim_time(client, samples, t_push + duration + 0.15, timeout_sec=60.0)
     window = sorted(samples.base, key=stamp_sec)
-    first, last = window[0], window[-1]
-    assert stamp_sec(first) <= t_push + 0.01 and stamp_sec(last) >= t_push + duration + 0.1
+    before = [m for m in window if stamp_sec(m) <= t_push + 1e-6]
+    after = [m for m in window if stamp_sec(m) >= t_push + duration + 0.1]
+    assert before and after
+    first, last = before[-1], after[0]
+    assert stamp_sec(first) >= t_push - 0.02
 
     def world_velocity(msg: Odometry) -> np.ndarray:
         o = msg.pose.pose.orientation
@@ -340,9 +355,7 @@ def test_start_options_terrain_file_and_posture(tmp_path: Any) -> None:
         Client(graph.domain_id, "bridge_test") as client,
     ):
         samples = Samples(client)
-        assert client.spin_until(lambda: len(samples.base) > 10, 20.0)
-        z = samples.base[-1].pose.pose.position.z
-        assert abs(z - (q0[2] + height)) < 0.01
+        wait_for_controller(client, samples)
         response = reset(client)  # empty q: the initial configuration
         assert response.success
         client.spin_for(0.5)
@@ -361,3 +374,29 @@ def test_unknown_robot_exits_with_a_message() -> None:
     with pytest.raises(LaunchError, match="unknown robot 'atlas'"):
         with Graph([spec], timeout_sec=60.0):
             pass
+
+
+def test_lockstep_is_deterministic() -> None:
+    """Two runs from the same reset give bit-identical joint states at the same time after the reset."""
+    robot = load_robot("solo12")
+    q0 = robot.standing_configuration()
+    q0[7:] += 0.05  # start off the posture so the hold actually moves the joints
+    runs = []
+    for _ in range(2):
+        with bridge_graph("solo12") as graph, Client(graph.domain_id, "bridge_test") as client:
+            states: list[JointState] = []
+            client.subscribe("/joint_states", JointState, states.append, depth=2000)
+            samples = Samples(client)
+            wait_for_controller(client, samples)
+            response = reset(client, q=q0.tolist())
+            assert response.success
+            t_reset = float(response.message.split("stamped t=")[1].split(" s")[0])  # ms resolution
+            wait_sim_time(client, samples, t_reset + 0.6, timeout_sec=60.0)
+            start = round(t_reset * 1000)
+            by_tick = {round(stamp_sec(m) * 1000) - start: np.array(m.position) for m in states}
+            runs.append({k: p for k, p in by_tick.items() if 0 <= k <= 500})
+    common = sorted(set(runs[0]) & set(runs[1]))
+    assert len(common) > 100
+    assert not np.allclose(runs[0][common[0]], runs[0][common[-1]])  # the joints did move
+    for k in common:
+        np.testing.assert_array_equal(runs[0][k], runs[1][k])

@@ -83,3 +83,13 @@ def test_older_command_does_not_replace_a_newer_one(gate: CommandGate) -> None:
     gate.submit(5 * MS, list(NAMES), np.ones(3) * 0.5)
     gate.submit(4 * MS, list(NAMES), np.zeros(3))
     assert gate.latest_stamp_ns == 5 * MS
+
+
+def test_commands_from_before_a_reset_are_dropped(gate: CommandGate) -> None:
+    gate.submit(5 * MS, list(NAMES), np.ones(3) * 0.5)
+    gate.clear(not_before_ns=6 * MS)
+    assert gate.submit(5 * MS, list(NAMES), np.ones(3) * 0.5) is None  # valid, so not counted as bad
+    assert gate.latest_stamp_ns == -1 and not gate.received_any
+    assert gate.select(6 * MS, np.zeros(3)).source == "damping"
+    gate.submit(6 * MS, list(NAMES), np.ones(3) * 0.25)
+    assert gate.select(6 * MS, np.zeros(3)).source == "command"

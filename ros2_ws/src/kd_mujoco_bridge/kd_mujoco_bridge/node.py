@@ -24,8 +24,10 @@ steps through ``spin_once``, so they never race with ``mj_step``):
   newest valid command under the same staleness rule.
 
 Sim time is an integer count of nanoseconds that keeps increasing across
-resets (/clock never goes back); ``steps`` in the status counts the steps
-since the last reset.
+resets (/clock never goes back); a reset advances it by one timestep without
+physics, so the reset state carries a stamp no controller has answered yet,
+and commands stamped before the reset are dropped. ``steps`` in the status
+counts the steps since the last reset.
 
 Parameters: ``robot`` (solo12|talos, read-only), ``mode`` (lockstep|realtime,
 read-only), ``lockstep_wait_sec`` (0.1), ``command_timeout_sec`` (0.02 of sim
@@ -273,11 +275,14 @@ class MujocoBridge(Node):
             if q is None:
                 q = self.q_initial
             self.simulator.reset(q, v, terrain)
-            self.gate.clear()
+            # the reset state gets a fresh stamp (one tick later, no physics), so no answer to
+            # the state before the reset can ever be applied to it
+            self.time_ns += self.dt_ns
+            self.gate.clear(not_before_ns=self.time_ns)
             self.steps = 0
             self.state_changed = True
             response.success = True
-            response.message = f"reset at t={self.time_ns * 1e-9:.3f} s" + (
+            response.message = f"reset; the new state is stamped t={self.time_ns * 1e-9:.3f} s" + (
                 f" with terrain {terrain.names()}" if terrain is not None else ""
             )
         except KdError as exc:

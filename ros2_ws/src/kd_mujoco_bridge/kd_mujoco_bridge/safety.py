@@ -75,12 +75,18 @@ class CommandGate:
         self.counters = SafetyCounters()
         self._torque: np.ndarray | None = None
         self._stamp_ns = -1
+        self._not_before_ns = -1
         self.received_any = False
 
-    def clear(self) -> None:
-        """Forget the last valid command (after a reset of the simulation)."""
+    def clear(self, not_before_ns: int = -1) -> None:
+        """Forget the last valid command (after a reset of the simulation).
+
+        Commands stamped before ``not_before_ns`` answer states that no longer
+        exist; ``submit`` ignores them from now on (not counted as bad).
+        """
         self._torque = None
         self._stamp_ns = -1
+        self._not_before_ns = int(not_before_ns)
         self.received_any = False
 
     @property
@@ -109,6 +115,8 @@ class CommandGate:
         if bad.size:
             self.counters.non_finite_commands += 1
             return f"torques not finite at indices {bad.tolist()}"
+        if stamp_ns < self._not_before_ns:
+            return None  # valid, but answers a state from before the last reset: dropped
         if stamp_ns >= self._stamp_ns:
             self._torque = torques.copy()
             self._stamp_ns = int(stamp_ns)
