@@ -203,7 +203,7 @@ def main() -> None:
     parser.add_argument("--ticks", type=int, default=5000)
     parser.add_argument("--robots", nargs="+", default=["solo12", "talos"])
     parser.add_argument("--ros-sim-sec", type=float, default=5.0)
-    parser.add_argument("--executors", nargs="+", default=["split", "single", "multi"])
+    parser.add_argument("--executors", nargs="+", default=["poll", "split", "single", "multi"])
     parser.add_argument("--no-ros", action="store_true", help="skip the closed loop over ROS")
     args = parser.parse_args()
     load = os.getloadavg()
@@ -222,7 +222,7 @@ def main() -> None:
         print(json.dumps(out["ticks"][-2:], indent=1), flush=True)
     if not args.no_ros:
         for name in args.robots:
-            executors = args.executors if name == args.robots[0] else ["split"]
+            executors = args.executors if name == args.robots[0] else [args.executors[0]]
             for executor in executors:
                 out["closed_loop"].append(bench_ros(name, args.ros_sim_sec, executor))
                 print(json.dumps(out["closed_loop"][-1]), flush=True)
