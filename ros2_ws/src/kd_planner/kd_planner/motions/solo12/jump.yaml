@@ -1,6 +1,6 @@
 # Solo12 vertical jump: stance, a 0.2 s flight with all feet off, landing on the same footholds.
-# Ballistic rise over 0.2 s is g T^2 / 8 = 4.9 cm above the take-off height; with the
-# effector-CoM limit the CoM apex stays about 5-8 cm above standing (2.5 kg, 2.7 N m joints).
+# Ballistic rise over 0.2 s is g T^2 / 8 = 4.9 cm above the take-off height; a via point asks
+# for the CoM apex 6 cm above standing in the middle of the flight (2.5 kg, 2.7 N m joints).
 robot: solo12
 name: jump
 description: vertical jump with a 0.2 s flight phase, landing on the initial footholds
@@ -26,13 +26,15 @@ targets:
   com_offset: [0.0, 0.0, 0.0]
   lmom: [0.0, 0.0, 0.0]
   amom: [0.0, 0.0, 0.0]
+  via_points:
+    - {time: 0.65, com_offset: [0.0, 0.0, 0.06], weight: 1000.0}
 dynamics:
   heuristic: trust_region
   time_optimization: false
   friction_cone: soc
   max_effector_com_distance: 0.34
   max_normal_force: 2.5
-  weights: {com_height: 10.0}
+  weights: {com_height: 10.0, force_rate: 2.0}
   max_iterations: 30
   tolerance: 1.0e-4
 kinematics: {}
