@@ -371,7 +371,8 @@ class HierarchicalInverseDynamics:
         problem.qp2.settings.max_iter = s.max_iter
         problem.qp2.settings.eps_primal_inf = s.eps_primal_infeasibility
         iterations += int(res2.info.iter)
-        exact = res2.info.status == _SOLVED and self._violation(problem, A2, b2, res2.x) <= s.exact_tolerance
+        fast_violation = self._violation(problem, A2, b2, res2.x) if res2.info.status == _SOLVED else math.inf
+        exact = fast_violation <= s.exact_tolerance
         if layout.n_force and not exact:
             # Rank 1 not reachable exactly: level 1 (least squares) then level 2 keeping its optimum.
             levels = 2
@@ -414,6 +415,8 @@ class HierarchicalInverseDynamics:
         # Checks on the returned solution (cheap: a few matrix-vector products).
         if not np.all(np.isfinite(x)):
             success, status, violation = False, "non-finite solution", float("inf")
+        elif exact:
+            violation = max(fast_violation, 0.0)  # the fast-path rows include every hard row
         else:
             violation = max(self._violation(problem, A0, b0, x), 0.0)
             if success and violation > s.failure_violation:
