@@ -8,7 +8,8 @@ given initial state), active pairs a = (t, e) from the nominal contact plan:
     f_a = f / (m g0)                     (3)          contact force, world frame
     z_a (2), tau_a = tau / m (1)         flat contacts: CoP offset in the sole frame, normal torque
     p_j (3)                              contact frame origin of contact phase j
-    a_bar, b_bar, eps_a, eps_b           per bilinear term, (11) and the heuristics
+    a_bar, b_bar                         per bilinear term, (11)
+    eps_a, eps_b                         per bilinear term, soft-constraint slacks (that heuristic only)
 
 Constraints:
 
@@ -23,7 +24,12 @@ Constraints:
     (4f)  dt_min <= dt delta_t <= dt_max, sum_t dt delta_t = duration (fixed horizon)
     (4g)  |z_a| <= cop_box_scale * half_size
     (4h)  ||p_j - r_t|| <= l_max
-    (4i)  ||(t1.f, t2.f)|| <= mu n.f (SOC) or the inscribed pyramid (linear)
+    (4i)  ||(t1.f, t2.f)|| <= mu n.f (SOC) or the inscribed pyramid (linear), in the surface
+          frame; optionally n.f <= max_normal_force
+    Sec. 3.4.1.4: optional joint torque rows (``torque_limits``), linearized in z x f.
+
+The normal torque tau is bounded only through its regularization (problem (4)
+has no torsional friction limit).
 
 Each product (x) delta and each component of (c - r) x f is a ``BilinearTerms``
 item (DC split (6)-(11)). With fixed time, delta = 1 and (4b) is linear. In
@@ -268,7 +274,6 @@ class DynamicsProblem:
     def _lever(self) -> Affine:
         """(3A,) c_a - r_t with c_a = p_j + R^{xy} z_a (flat) or p_j - radius n (point)."""
         A_ = self.n_pairs
-        rows = np.arange(3 * A_)
         expr = Affine.variables(self.p[self.pair_phase].ravel()) - Affine.variables(
             self.r[self.pair_t - 1].ravel()
         )
@@ -280,7 +285,6 @@ class DynamicsProblem:
             zr = (3 * fp[:, None, None] + np.arange(3)[None, :, None]).repeat(2, axis=2)
             zc = np.broadcast_to(self.z[:, None, :], (fp.size, 3, 2))
             expr = expr + Affine(zr.ravel(), zc.ravel(), R.ravel(), np.zeros(3 * A_))
-        assert expr.size == rows.size
         return expr
 
     def _kappa(self) -> Affine:
@@ -477,7 +481,7 @@ class DynamicsProblem:
     def _membership(self) -> tuple[Affine, Affine]:
         """(13): plane equality and edge inequalities of each contact phase (sole corners if flat)."""
         eqs, ineqs = [], []
-        for j, phase in enumerate(self.phases):
+        for j in range(len(self.phases)):
             sf = self.phase_surface[j]
             e = self.phase_effector[j]
             pj = Affine.variables(self.p[j])
@@ -495,7 +499,6 @@ class DynamicsProblem:
                 rows = np.repeat(np.arange(sf.A.shape[0]), 3)
                 cols = np.tile(self.p[j], sf.A.shape[0])
                 ineqs.append(Affine(rows, cols, -sf.A.ravel(), sf.b - sf.A @ (c + point.const)))
-            del phase
         return Affine.stack(eqs), Affine.stack(ineqs)
 
     def _torque_rows(self, st: IterationState, lim: TorqueLimitRows) -> Affine:
