@@ -400,3 +400,28 @@ def test_lockstep_is_deterministic() -> None:
     assert not np.allclose(runs[0][common[0]], runs[0][common[-1]])  # the joints did move
     for k in common:
         np.testing.assert_array_equal(runs[0][k], runs[1][k])
+
+
+def test_realtime_mode_is_paced_by_the_wall_clock() -> None:
+    """realtime: never faster than the wall clock; the posture hold's latest commands are applied."""
+    robot = load_robot("solo12")
+    with bridge_graph("solo12", mode="realtime") as graph, Client(graph.domain_id, "bridge_test") as client:
+        samples = Samples(client)
+        wait_for_controller(client, samples)
+        assert reset(client).success
+        client.spin_for(0.3)
+        first = samples.status[-1]
+        wall0 = time.monotonic()
+        client.spin_for(3.0)
+        last = samples.status[-1]
+        wall = time.monotonic() - wall0
+        rtf = (last.sim_time_sec - first.sim_time_sec) / wall
+        assert 0.05 < rtf < 1.1  # the status is 10 Hz: +-0.1 s of measurement slack over 3 s
+        assert last.mode == "realtime"
+        assert last.commands_applied - first.commands_applied > 0.5 * (last.steps - first.steps)
+        # realtime applies the newest answer, which on a loaded machine can be 10+ ms old: the PD hold is
+        # then a delayed loop that may hop (measured offline: a 12 ms delay gives +2 cm); only check the
+        # state stays physical here, the standing accuracy is the lockstep test's business
+        heights = [m.pose.pose.position.z for m in samples.base if stamp_sec(m) >= first.sim_time_sec]
+        assert heights and all(math.isfinite(z) for z in heights)
+        assert 0.5 * robot.standing_configuration()[2] < min(heights) and max(heights) < 1.0

@@ -190,3 +190,24 @@ def test_renderer_draws_the_robot() -> None:
         renderer.close()
     assert image.shape == (48, 64, 3)
     assert image.std() > 1.0
+
+
+def test_push_on_a_leg_body_moves_the_whole_robot() -> None:
+    """A wrench on any robot body: linear momentum changes by the impulse (in the air, gravity removed)."""
+    robot = load_robot("solo12")
+    simulator = Simulator(robot)
+    q = robot.standing_configuration()
+    q[2] += 2.0
+    simulator.reset(q)
+    controller = PostureHold.for_robot(robot, q)
+    force = np.array([0.0, 1.5, 0.0])
+    simulator.apply_external_wrench("FL_LOWER_LEG", force, np.zeros(3), 0.05)
+    for _ in range(100):
+        qk, vk = simulator.state()
+        simulator.step(controller.compute_torques(qk, vk))
+    q1, v1 = simulator.state()
+    data = robot.model.createData()
+    pin.centerOfMass(robot.model, data, q1, v1)
+    np.testing.assert_allclose(
+        data.vcom[0][:2], force[:2] * 0.05 / robot.mass, atol=0.01 * 1.5 * 0.05 / robot.mass
+    )
