@@ -114,3 +114,34 @@ def test_bad_settings_raise_kd_errors(solo, jump) -> None:
         compute_gains(jump, solo, GainSettings(form="second_order"))
     with pytest.raises(KdError, match="sigma"):
         compute_gains(jump, solo, GainSettings(sigma=float("nan")))
+
+
+def test_gains_of_a_real_planner_plan_stabilize_its_linearized_centroidal_dynamics(solo) -> None:
+    """On the Solo12 jump of the kino-dynamic planner (skipped if the planner cannot be imported)."""
+    kinodynamic = pytest.importorskip("kd_planner.kinodynamic")
+    motion_file = pytest.importorskip("kd_planner.motion_file")
+    from kd_feedback.gains import CentroidalProblem, RiskSensitiveSettings, risk_sensitive_gains
+    from kd_feedback.gains.centroidal import CentroidalScales
+
+    plan = kinodynamic.plan_motion(motion_file.load_motion("solo12", "jump"), solo)
+    gains = compute_gains(plan, solo)
+    gains.validate()
+    assert gains.gains["K_lambda"].shape == (plan.num_knots, 6 * len(plan.effectors), 9)
+    problem = CentroidalProblem(plan, solo, GainSettings())
+    # The planner integrates (4b) the same way as the gain designer's process model.
+    defect = max(
+        np.max(np.abs(problem.dynamics(k, problem.states[k], problem.controls[k]) - problem.states[k + 1]))
+        for k in range(problem.horizon)
+    )
+    assert defect < 1e-6
+    result = risk_sensitive_gains(problem, problem.states, problem.controls, RiskSensitiveSettings())
+    assert np.allclose(problem.knot_gains(result.L)[0], gains.gains["K_lambda"])
+    model = problem.linearize(problem.states, problem.controls)
+    weight = 1.0 / np.sqrt(CentroidalScales.of(solo.mass, GainSettings()).state_variances())
+    dh0 = np.concatenate([[0.02, -0.01, 0.01], solo.mass * np.array([0.1, 0.05, -0.05]), np.zeros(3)])
+    closed, open_loop = dh0.copy(), dh0.copy()
+    for k in range(problem.horizon):
+        closed = (model.A[k] + model.B[k] @ result.L[k]) @ closed
+        open_loop = model.A[k] @ open_loop
+    assert np.linalg.norm(weight * closed) < 1e-3 * np.linalg.norm(weight * dh0)
+    assert np.linalg.norm(weight * open_loop) > 10.0 * np.linalg.norm(weight * dh0)

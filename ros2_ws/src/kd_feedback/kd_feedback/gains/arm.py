@@ -25,6 +25,23 @@ the gradient is exact). Noise as in Sec. 5.6.1: additive process noise on the wh
 :math:`dx = f dt + d\omega`, so :math:`C_k = \sqrt{\Delta t} I_4` (36), :math:`\Omega = \omega I_4`; full-state
 measurement y = x + γ with per-step covariance :math:`\Gamma = \gamma I_4`; initial estimate
 covariance :math:`\Sigma_0 = \varsigma_0 I_4`.
+
+Measured noise trends (Algorithm 2 iterated on this nonlinear problem, nominal re-optimized at
+every level; ``scripts/bench/gains.py``, pinned by ``tests/unit/kd_feedback/test_gains_arm.py``):
+
+- process noise, sigma = 1: the gains at the three via points rise strictly with omega
+  (about +6 % from omega = 0 to 2e-3; omega = 1e-2 breaks down with sigma_max ~ 0.3-0.45), as in
+  Fig. 34 (centre), in both the first-order and the exact form;
+- measurement noise (omega = 1e-3): for sigma = 0 the gains do not change at all (separation);
+  for sigma = 1 they *rise* weakly (< 2 %) until breakdown at Gamma ~ 1e-3; for sigma = -1 they
+  also rise (< 1 % up to Gamma = 1e-2); with omega = 0 and Sigma_0 > 0 they do not move (Sigma
+  decays in a few steps, so beta = K D Gamma D^T K^T vanishes). The thesis's "higher measurement
+  noise, lower gains" (Fig. 34 right) is not reproduced at the via points in any regime measured.
+  The direct beta term stays below 1 % of the process term sigma r_x^T alpha r_x, which grows
+  because the x-x_hat coupling blocks of S make the x rows r_x grow as the estimate degrades
+  (``diagnostics``). Control weight 10 (instead of the iLQG literature's 1e-2) keeps the control
+  cost comparable to B^T S B; with cheap control the gains are nearly dead-beat and insensitive
+  to any noise.
 """
 
 from __future__ import annotations

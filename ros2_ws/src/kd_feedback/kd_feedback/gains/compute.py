@@ -3,6 +3,10 @@ r"""``compute_gains``: the centroidal (Fig. 31) and whole-body (Fig. 32) gains o
 Algorithm 2 is run once along the plan for each of the two problems (the plan is the
 nominal: the tracking costs are centered on it, so the feedforward is about zero and the
 nominal is not re-optimized; the controller tracks the plan, not a re-planned trajectory).
+The centroidal problem uses the plan's own knots (its (4b) is the planner's discretization);
+the whole-body problem a grid refined to steps of at most ``wb_max_step_sec`` (``resample``),
+read back at the plan's knots. The whole-body risk sensitivity is ``wb_sigma`` (default: sigma):
+the two problems have value scales that differ by orders of magnitude.
 
 Outputs (N = plan.num_knots, E = len(plan.effectors), nv = robot.nv, n_j = joints):
 
@@ -17,6 +21,7 @@ Outputs (N = plan.num_knots, E = len(plan.effectors), nv = robot.nv, n_j = joint
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -25,6 +30,7 @@ from kd_core.plan import FeedbackGains, MotionPlan
 from kd_core.robots import RobotModel
 from kd_feedback.gains.blas_threads import single_threaded_blas
 from kd_feedback.gains.centroidal import CentroidalProblem
+from kd_feedback.gains.resample import resample_plan
 from kd_feedback.gains.risk_sensitive import RiskSensitiveSettings, risk_sensitive_gains
 from kd_feedback.gains.settings import GainSettings
 from kd_feedback.gains.whole_body import WholeBodyProblem
@@ -106,10 +112,12 @@ def compute_gains(plan: MotionPlan, robot: RobotModel, settings: GainSettings | 
             if settings.whole_body:
                 if time.perf_counter() - start > settings.time_limit_sec:
                     raise SolverFailed(f"compute_gains: time limit {settings.time_limit_sec} s exceeded")
-                whole_body = WholeBodyProblem(plan, robot, settings)
+                fine, knot_index = resample_plan(plan, settings.wb_max_step_sec)
+                whole_body = WholeBodyProblem(fine, robot, settings)
                 states = np.zeros((whole_body.horizon + 1, whole_body.state_dim))
-                result = risk_sensitive_gains(whole_body, states, whole_body.controls, rs)
-                gains["K_q"] = whole_body.knot_gains(result.L)
+                wb_rs = replace(rs, sigma=settings.sigma if settings.wb_sigma is None else settings.wb_sigma)
+                result = risk_sensitive_gains(whole_body, states, whole_body.controls, wb_rs)
+                gains["K_q"] = whole_body.knot_gains(result.L)[knot_index]
         except KdError:
             raise
         except (np.linalg.LinAlgError, FloatingPointError, ValueError) as exc:

@@ -365,9 +365,15 @@ def risk_sensitive_gains(
     settings.validate()
     start = time.perf_counter()
     model = problem.linearize(states, controls)
-    estimator = compute_estimator_gains(model)
     lam = settings.regularization_init
     fast = settings.sigma == 0.0 and (problem.control_lower is None or problem.control_upper is None)
+    # The sigma = 0 gains do not use the estimator; its gains are still returned (cheap for small
+    # n, and they describe the filter the gains assume), except for large states.
+    if fast and model.state_dim > 40:
+        N, n, p = model.horizon, model.state_dim, model.F.shape[1]
+        estimator = EstimatorPass(K=np.zeros((N, n, p)), Sigma=np.zeros((N + 1, n, n)))
+    else:
+        estimator = compute_estimator_gains(model)
     while True:
         try:
             if fast:

@@ -12,6 +12,13 @@ defaults serves a 2.5 kg quadruped and a 90 kg humanoid (m: robot mass, g = 9.81
 - whole body: joint and base scales :math:`q_0` [rad or m], :math:`\dot q_0` [rad/s or m/s],
   torque scale :math:`\tau_{max}` of each joint, the base torque slack weighted
   ``slack_weight`` times more than a joint torque (heavily penalized, Sec. 5.5.2).
+
+Default sigma = 0 (TV-LQR, certainty equivalent): the admissible risk sensitivity depends on the
+value scale of each plan, and a service must not fail on its defaults. With sigma > 0 the gains
+depend on the noise (stiffer under process noise); a sigma beyond the plan's limit raises
+``RiskSensitiveBreakdown`` naming the largest admissible value. Measured with the default noise
+levels: sigma = 1e-3 works for both problems on the shipped Solo12 jump and for the centroidal
+problem of the Talos stairs, whose whole-body problem admits sigma < 1.5e-4 (set ``wb_sigma``).
 """
 
 from __future__ import annotations
@@ -41,6 +48,8 @@ class GainSettings:
         process_noise, measurement_noise, initial_covariance: omega, gamma, varsigma_0 (centroidal).
 
         whole_body: compute K_q (False: K_q is not returned).
+        wb_sigma: risk sensitivity of the whole-body problem (None: ``sigma``).
+        wb_max_step_sec: largest step of the grid the whole-body gains are computed on (``resample``).
         joint_position_scale, joint_velocity_scale: q_0 [rad], qdot_0 [rad/s] of the joints;
         base_position_scale, base_velocity_scale: the same for the floating base [m, rad; m/s, rad/s].
         joint_weight, base_weight: weights of the joint and base state errors.
@@ -76,6 +85,8 @@ class GainSettings:
     initial_covariance: float = 1.0
 
     whole_body: bool = True
+    wb_sigma: float | None = None
+    wb_max_step_sec: float = 0.025
     joint_position_scale: float = 0.02
     joint_velocity_scale: float = 0.5
     base_position_scale: float = 0.01
@@ -98,10 +109,12 @@ class GainSettings:
             raise ValueError(f"GainSettings.form={self.form!r}; valid: {FORMS}")
         if not np.isfinite(self.sigma):
             raise ValueError(f"GainSettings.sigma={self.sigma} must be finite")
+        if self.wb_sigma is not None and not np.isfinite(self.wb_sigma):
+            raise ValueError(f"GainSettings.wb_sigma={self.wb_sigma} must be finite or None")
         if not 0.0 < self.breakdown_margin < 1.0:
             raise ValueError(f"GainSettings.breakdown_margin={self.breakdown_margin} must be in (0, 1)")
         positive = ("com_scale_m", "velocity_scale_mps", "lever_arm_m", "joint_position_scale",
-                    "joint_velocity_scale", "base_position_scale", "base_velocity_scale", "time_limit_sec",
+                    "joint_velocity_scale", "base_position_scale", "base_velocity_scale", "time_limit_sec", "wb_max_step_sec",
                     "force_weight", "torque_weight", "wb_torque_weight", "slack_weight", "wb_force_weight")  # fmt: skip
         for name in positive:
             value = getattr(self, name)
