@@ -257,3 +257,30 @@ def test_box_qp_satisfies_kkt_conditions() -> None:
         assert np.all(np.abs(grad[res.free]) < 1e-6)
         clamped = ~res.free
         assert np.all((grad[clamped] > 0) == (x[clamped] <= lower[clamped] + 1e-6))
+
+
+class WrongNoiseShapeProblem(ScalarProblem):
+    def process_noise(self, k: int, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.ones((2, 1)), np.eye(1)  # C has 2 rows for a 1-state system
+
+
+def test_wrong_noise_matrix_dimensions_raise_invalid_plan() -> None:
+    from kd_core import InvalidPlan
+
+    with pytest.raises(
+        InvalidPlan, match=r"process noise matrix C at step 0 has shape \(2, 1\), expected \(1, nw\)"
+    ):
+        solve_risk_sensitive(WrongNoiseShapeProblem(omega=0.0))
+
+
+def test_model_validation_names_the_bad_array() -> None:
+    import dataclasses
+
+    from kd_core import InvalidPlan
+
+    A, B = DOUBLE_INTEGRATOR
+    model = lti_model(A, B, np.eye(2), np.eye(1), N=5)
+    with pytest.raises(InvalidPlan, match="Ruu has shape"):
+        dataclasses.replace(model, Ruu=np.zeros((5, 2, 2))).validate()
+    with pytest.raises(InvalidPlan, match="A holds NaN"):
+        dataclasses.replace(model, A=np.full((5, 2, 2), np.nan)).validate()
