@@ -50,7 +50,7 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import Wrench
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -65,6 +65,7 @@ from kd_core.robots import load_robot, robot_names
 from kd_msgs.msg import BridgeStatus, ContactWrenches, JointTorqueCommand
 from kd_msgs.srv import ApplyWrench, ResetSimulation
 from kd_mujoco_bridge.config import load_terrain_file, posture_configuration, posture_names
+from kd_mujoco_bridge.errors import InvalidConfiguration
 from kd_mujoco_bridge.fast_io import SubscriptionPoller
 from kd_mujoco_bridge.posture_hold import default_gains
 from kd_mujoco_bridge.safety import CommandGate
@@ -107,21 +108,15 @@ class MujocoBridge(Node):
         self.declare_parameter(
             "mode", "lockstep", ParameterDescriptor(read_only=True, description="lockstep | realtime")
         )
-        self.declare_parameter(
-            "lockstep_wait_sec",
-            0.1,
-            ParameterDescriptor(description="wall time to wait for the answer to a state [s]",
-                                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=60.0)]),
-        )  # fmt: skip
-        self.declare_parameter(
-            "command_timeout_sec",
-            0.02,
-            ParameterDescriptor(description="sim time after which a command is stale [s]",
-                                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0)]),
-        )  # fmt: skip
-        self.declare_parameter(
-            "damping", -1.0, ParameterDescriptor(description="joint damping [N m s/rad]; < 0: robot default")
-        )
+        # numbers: dynamic typing so that "damping: 1" in a YAML file works; checked by _parameter_problem
+        for name, default, description in (
+            ("lockstep_wait_sec", 0.1, "wall time to wait for the answer to a state [s], in [0, 60]"),
+            ("command_timeout_sec", 0.02, "sim time after which a command is stale [s], in [0, 10]"),
+            ("damping", -1.0, "joint damping [N m s/rad]; < 0: the robot's default"),
+        ):
+            self.declare_parameter(
+                name, default, ParameterDescriptor(description=description, dynamic_typing=True)
+            )
         self.declare_parameter(
             "initial_posture", "", ParameterDescriptor(description="SRDF posture; '' = reference")
         )
@@ -130,12 +125,20 @@ class MujocoBridge(Node):
         )
         self.declare_parameter("terrain_file", "", read_only)
         self.declare_parameter(
-            "status_rate_hz",
-            10.0,
-            ParameterDescriptor(floating_point_range=[FloatingPointRange(from_value=0.1, to_value=100.0)]),
+            "status_rate_hz", 10.0, ParameterDescriptor(description="in [0.1, 100] Hz", dynamic_typing=True)
         )
         self.declare_parameter("body_collisions", False, read_only)
 
+        for name in (
+            "lockstep_wait_sec",
+            "command_timeout_sec",
+            "damping",
+            "status_rate_hz",
+            "initial_posture",
+        ):
+            problem = self._parameter_problem(name, self.get_parameter(name).value)
+            if problem:
+                raise InvalidConfiguration(problem)
         robot_name = self.get_parameter("robot").value
         mode = self.get_parameter("mode").value
         if mode not in MODES:
@@ -212,30 +215,31 @@ class MujocoBridge(Node):
 
         return validate_state(q, None, self.robot.nq, self.robot.nv)[0]
 
+    _RANGES = {
+        "lockstep_wait_sec": (0.0, 60.0),
+        "command_timeout_sec": (0.0, 10.0),
+        "status_rate_hz": (0.1, 100.0),
+    }
+
+    def _parameter_problem(self, name: str, value: Any) -> str | None:
+        """Why ``value`` is not valid for parameter ``name`` (None if it is)."""
+        if name in ("lockstep_wait_sec", "command_timeout_sec", "status_rate_hz", "damping"):
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                return f"{name}={value!r} must be a finite number"
+            if name in self._RANGES:
+                low, high = self._RANGES[name]
+                if not low <= value <= high:
+                    return f"{name}={value!r} must be in [{low}, {high}]"
+        elif name == "initial_posture":
+            if value and value not in posture_names(self.robot):
+                return f"initial_posture {value!r} unknown; valid: {posture_names(self.robot)}"
+        return None
+
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         for p in parameters:
-            if p.name in ("lockstep_wait_sec", "command_timeout_sec", "status_rate_hz"):
-                value = p.value
-                if not isinstance(value, float) or not math.isfinite(value) or value < 0.0:
-                    return SetParametersResult(
-                        successful=False, reason=f"{p.name}={value!r} must be a finite float >= 0"
-                    )
-                if p.name == "status_rate_hz" and not 0.1 <= value <= 100.0:
-                    return SetParametersResult(
-                        successful=False, reason=f"status_rate_hz={value} must be in [0.1, 100]"
-                    )
-            elif p.name == "damping":
-                if not isinstance(p.value, float) or not math.isfinite(p.value):
-                    return SetParametersResult(
-                        successful=False, reason=f"damping={p.value!r} must be a finite float"
-                    )
-            elif p.name == "initial_posture":
-                configurations = self.robot.model.referenceConfigurations
-                if p.value and p.value not in configurations:
-                    return SetParametersResult(
-                        successful=False,
-                        reason=f"initial_posture {p.value!r} unknown; valid: {posture_names(self.robot)}",
-                    )
+            problem = self._parameter_problem(p.name, p.value)
+            if problem:
+                return SetParametersResult(successful=False, reason=problem)
         for p in parameters:
             if p.name == "lockstep_wait_sec":
                 self.lockstep_wait_sec = float(p.value)
