@@ -72,7 +72,7 @@ TERRAIN_CONTYPE = 2
 TERRAIN_CONAFFINITY = 1
 VISUAL_GROUP = 1
 TERRAIN_GROUP = 0
-EFFECTOR_GROUP = 2
+EFFECTOR_GROUP = 3  # hidden in default renders (mjvOption.geomgroup[3] = 1 shows them)
 HIDDEN_GROUP = 3
 
 _COMPILER_TAG = (
