@@ -13,7 +13,8 @@ Writes ``{"machine": {...}, "cases": [...], "scaling": {...}, "peer": [...]}``:
 * ``scaling``: flat TALOS walks of N knots at dt = 0.1 s (horizons 2-40 s, the
   gait of ``talos/walk`` repeated, as the horizons of thesis Fig. 10) with time
   optimization: knots, solve_sec, sec_per_iteration, iterations; plus the R^2 of
-  the linear fit of sec_per_iteration against knots.
+  the linear fit of sec_per_iteration (wall) against knots, and of the CPU time
+  per iteration (``linear_fit_cpu``, robust to the load of a shared machine).
 * ``peer``: the same nonconvex problem given to Ipopt through CasADi: the same
   variables (including the auxiliary a_bar, b_bar of (11), now with the exact
   equalities a_bar = ||a + b||^2, b_bar = ||a - b||^2 instead of the convex
@@ -150,12 +151,17 @@ def run_scaling(knots_list: list[int]) -> dict:
         rows.append(row)
         print(json.dumps(row), flush=True)
     x = np.array([r["knots"] for r in rows], dtype=float)
-    y = np.array([r["sec_per_iteration"] for r in rows])
-    slope, intercept = np.polyfit(x, y, 1)
-    ss_res = float(np.sum((y - (slope * x + intercept)) ** 2))
-    ss_tot = float(np.sum((y - y.mean()) ** 2))
-    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else 1.0
-    return {"rows": rows, "linear_fit": {"slope_sec_per_knot": slope, "intercept_sec": intercept, "r2": r2}}
+
+    def fit(y: np.ndarray) -> dict:
+        slope, intercept = np.polyfit(x, y, 1)
+        ss_res = float(np.sum((y - (slope * x + intercept)) ** 2))
+        ss_tot = float(np.sum((y - y.mean()) ** 2))
+        return {"slope_sec_per_knot": slope, "intercept_sec": intercept,
+                "r2": 1.0 - ss_res / ss_tot if ss_tot > 0 else 1.0}  # fmt: skip
+
+    wall = fit(np.array([r["sec_per_iteration"] for r in rows]))
+    cpu = fit(np.array([r["solve_cpu_sec"] / max(r["iterations"], 1) for r in rows]))
+    return {"rows": rows, "linear_fit": wall, "linear_fit_cpu": cpu}
 
 
 def neutral_guess(problem: object) -> np.ndarray:
