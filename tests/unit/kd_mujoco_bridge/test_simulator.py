@@ -211,3 +211,28 @@ def test_push_on_a_leg_body_moves_the_whole_robot() -> None:
     np.testing.assert_allclose(
         data.vcom[0][:2], force[:2] * 0.05 / robot.mass, atol=0.01 * 1.5 * 0.05 / robot.mass
     )
+
+
+def test_sticking_feet_do_not_creep_on_an_incline() -> None:
+    """Solo12 held on a 15 deg incline with mu = 0.7: the feet move < 2 mm in 2 s (5.3 mm with impratio = 1)."""
+    robot = load_robot("solo12")
+    angle = np.radians(15.0)
+    slope = np.tan(angle)
+    vertices = [[-2, -2, -2 * slope], [2, -2, -2 * slope], [2, 2, 2 * slope], [-2, 2, 2 * slope]]
+    terrain = Terrain.from_dicts([{"name": "incline", "vertices": vertices, "friction": 0.7}])
+    surface = terrain.surfaces[0]
+    simulator = Simulator(robot, terrain)
+    q0 = robot.standing_configuration()
+    q0[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(angle, 0.0, 0.0)).coeffs()
+    gaps = [
+        surface.normal @ p.translation - surface.offset - 0.0175
+        for p in robot.effector_placements(q0).values()
+    ]
+    q0[0:3] -= (min(gaps) - 1e-4) * surface.normal
+    simulator.reset(q0)
+    controller = PostureHold.for_robot(robot, q0)
+    hold(simulator, controller, 500)
+    before = simulator.effector_positions()
+    hold(simulator, controller, 2000)
+    after = simulator.effector_positions()
+    assert max(float(np.linalg.norm(after[n] - before[n])) for n in before) < 2e-3

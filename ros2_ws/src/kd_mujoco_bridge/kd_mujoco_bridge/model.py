@@ -108,6 +108,16 @@ class ContactParameters:
     impedance 0.95 at zero penetration rising to 0.99 at 1 mm, i.e. a hard
     contact with little constraint softness.
 
+    Friction stiffness: ``impratio = 10``, the ratio of the frictional to the
+    normal constraint impedance. MuJoCo's soft constraints let a contact
+    "creep" under a tangential load that is well inside the cone; measured
+    here with Solo12 held on a 15 deg incline with mu = 0.7 (tan 15 = 0.27),
+    the feet slide 5.3 mm in 2 s with the default impratio = 1, 0.57 mm with
+    10 and 0.09 mm with 100. 10 is the value MuJoCo's documentation suggests
+    for elliptic cones (larger values slow the solver's convergence); the
+    planner's sticking contacts then stay put to well under a millimetre over
+    a motion (tests/unit/kd_mujoco_bridge/test_simulator.py checks < 2 mm).
+
     Contact dimensions: ``condim=3`` (normal force + 2D sliding friction) for
     every effector geom. A Solo12 foot is a point contact (a sphere of the
     robot's foot radius): the planner models a 3D force, so no torsional or
@@ -131,6 +141,7 @@ class ContactParameters:
         sole_thickness: full height of a sole box [m], above the sole frame.
         floor_friction: friction of the floor plane [-].
         surface_thickness: minimum thickness of a terrain solid below its surface [m].
+        impratio: frictional-to-normal impedance ratio (friction stiffness).
         tolerance: constraint solver tolerance.
         iterations: constraint solver iteration limit.
     """
@@ -142,6 +153,7 @@ class ContactParameters:
     sole_thickness: float = 0.02
     floor_friction: float = 0.7
     surface_thickness: float = 0.05
+    impratio: float = 10.0
     tolerance: float = 1e-10
     iterations: int = 100
 
@@ -394,6 +406,7 @@ def build_spec(
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    spec.option.impratio = params.impratio
     spec.option.tolerance = params.tolerance
     spec.option.iterations = params.iterations
     spec.option.gravity = np.array([0.0, 0.0, -9.81])
