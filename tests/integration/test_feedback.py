@@ -177,9 +177,20 @@ def test_execute_requests_over_ros():
         assert not response.success and response.message
         assert g.alive()
 
-        # a valid plan: executes, rejects a second one meanwhile, ends in balance
-        response = execute(plan, None, 0.05)
+        # gains for the valid plan over ~/compute_gains (kd_feedback.gains), then execute with them
+        response = client.call(
+            "/feedback/compute_gains",
+            ComputeGains,
+            ComputeGains.Request(plan=ros_convert.motion_plan_to_msg(plan), settings_yaml=""),
+            300.0,
+        )
         assert response.success, response.message
+        gains = ros_convert.gains_from_msg(response.gains)
+        assert gains.plan_id == plan.plan_id and set(gains.gains) >= {"K_lambda", "K_h"}
+        # a valid plan: executes, rejects a second one meanwhile, ends in balance
+        response = execute(plan, gains, 0.05)
+        assert response.success, response.message
+        assert "with gains" in response.message
         response = execute(plan)
         assert not response.success and "already executing" in response.message
         assert client.spin_until(
