@@ -211,3 +211,29 @@ def test_body_collisions_touch_the_terrain_but_not_the_robot() -> None:
     touching = {int(simulator.data.contact[i].geom[k]) for i in range(simulator.data.ncon) for k in (0, 1)}
     assert touching & set(body_geoms)
     assert simulator.state()[0][2] > 0.0  # did not fall through the floor
+
+
+def test_bias_forces_match_pinocchio(robot: RobotModel) -> None:
+    r"""Gravity + Coriolis/centrifugal forces agree, which checks the velocity conventions dynamically.
+
+    With qvel = T(q) v: M_mj (T vdot + Tdot v) + c_mj = tau_mj, and projecting with T^T,
+    c_pin = T^T (c_mj + M_mj Tdot v), where Tdot v = (R (w_B x v_B), 0, 0) for the free flyer.
+    """
+    simulator = Simulator(robot)
+    model, data = simulator.model, simulator.data
+    pdata = robot.model.createData()
+    rng = np.random.default_rng(11)
+    M = np.zeros((model.nv, model.nv))
+    for _ in range(NUM_CONFIGURATIONS):
+        q = random_configuration(robot, rng)
+        v = rng.standard_normal(robot.nv)
+        simulator.set_state(q, v)
+        mujoco.mj_fullM(model, data, M)
+        T = velocity_map(simulator, q)
+        rotation = rotation_from_xyzw(q[3:7])
+        Tdot_v = np.zeros(robot.nv)
+        Tdot_v[0:3] = rotation @ np.cross(v[3:6], v[0:3])
+        bias_mujoco = T.T @ (data.qfrc_bias + M @ Tdot_v)
+        bias_pinocchio = pin.nonLinearEffects(robot.model, pdata, q, v)
+        scale = max(1.0, float(np.abs(bias_pinocchio).max()))
+        np.testing.assert_allclose(bias_mujoco, bias_pinocchio, rtol=0.0, atol=1e-9 * scale)
