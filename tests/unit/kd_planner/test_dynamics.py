@@ -439,3 +439,26 @@ def test_time_optimization_finds_the_tilted_stairs_motion_fixed_time_cannot() ->
     assert on_tread < 0.8 * 2.4  # it crosses the tread faster than the nominal 2.4 s
     assert spec.targets.com is not None
     np.testing.assert_allclose(traj.com[-1], spec.targets.com, atol=0.02)
+
+
+def test_contact_plan_from_elsewhere_is_checked() -> None:
+    """A plan handed over by the contact planner: surfaces by name or by position, names valid."""
+    from kd_core import ContactPhase, ContactPlan
+
+    spec = spec_from(WALK)
+    robot = load_robot("talos")
+    anonymous = ContactPlan(tuple(dataclasses.replace(p, surface="") for p in spec.contact_plan.phases))
+    problem = build_dynamics_problem(dataclasses.replace(spec, contact_plan=anonymous), robot)
+    assert all(s.name == "ground" for s in problem.phase_surface)
+    phase = spec.contact_plan.phases[0]
+    for bad, needle in [
+        (dataclasses.replace(phase, surface="lava"), "surface 'lava' is not in the terrain"),
+        (
+            dataclasses.replace(phase, surface="", position=phase.position + [0, 0, 0.3]),
+            "contains its contact",
+        ),
+        (ContactPhase("tail", 0.0, 1.0), "unknown effectors ['tail']"),
+    ]:
+        plan = ContactPlan((bad, *spec.contact_plan.phases[1:]))
+        with pytest.raises(InvalidMotion, match=needle.replace("[", r"\[").replace("]", r"\]")):
+            build_dynamics_problem(dataclasses.replace(spec, contact_plan=plan), robot)

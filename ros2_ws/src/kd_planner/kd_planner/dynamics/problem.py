@@ -54,7 +54,9 @@ import pinocchio as pin
 import scipy.sparse as sp
 
 from kd_core.errors import InvalidMotion
+from kd_core.plan import ContactPhase
 from kd_core.robots import RobotModel
+from kd_core.terrain import Surface
 from kd_planner.dynamics.bilinear import BilinearTerms
 from kd_planner.dynamics.consensus import ConsensusTarget
 from kd_planner.dynamics.settings import DynamicsSettings
@@ -143,6 +145,13 @@ class DynamicsProblem:
         self.time_opt = settings.time_optimization
         self.soft = settings.heuristic == "soft_constraint"
         plan = spec.contact_plan
+        unknown = sorted(set(plan.effectors()) - set(robot.effector_names))
+        if unknown:
+            raise InvalidMotion(
+                f"{spec.source}: contact plan names unknown effectors {unknown}; valid: {robot.effector_names}"
+            )
+        if not plan.phases:
+            raise InvalidMotion(f"{spec.source}: the contact plan is empty; problem (4) needs contacts")
         self.effectors = tuple(e for e in robot.effector_names if plan.phases_of(e))
         E = len(self.effectors)
         self.phases = [p for e in self.effectors for p in plan.phases_of(e)]
@@ -151,8 +160,8 @@ class DynamicsProblem:
         self.phase_rotation = np.array(
             [pin.Quaternion(np.asarray(p.orientation)).toRotationMatrix() for p in self.phases]
         ).reshape(-1, 3, 3)
-        self.phase_surface = [spec.terrain.surface(p.surface) for p in self.phases]
         ee = [robot.effector(e) for e in self.effectors]
+        self.phase_surface = [self._surface_of(p) for p in self.phases]
         self.is_flat = np.array([x.contact == "flat" for x in ee], dtype=bool)
         self.radius = np.array([x.radius if x.contact == "point" else 0.0 for x in ee])
         self.half_size = np.array([x.half_size for x in ee], dtype=float).reshape(E, 2)
@@ -242,6 +251,26 @@ class DynamicsProblem:
         self._costs(consensus)
 
     # ------------------------------------------------------------------ helpers
+    def _surface_of(self, phase: ContactPhase) -> Surface:
+        """The phase's terrain surface: by name, else the one under its contact point (13)."""
+        terrain = self.spec.terrain
+        where = f"{self.spec.source}: contact phase {phase.effector}[{phase.t_start:g}, {phase.t_end:g}]"
+        if phase.surface:
+            if phase.surface not in terrain.names():
+                raise InvalidMotion(
+                    f"{where}: surface {phase.surface!r} is not in the terrain {terrain.names()}"
+                )
+            return terrain.surface(phase.surface)
+        effector = self.robot.effector(phase.effector)
+        radius = effector.radius if effector.contact == "point" else 0.0
+        for surface in terrain.surfaces:
+            if surface.contains((phase.position - radius * surface.normal).tolist(), 1e-3):
+                return surface
+        raise InvalidMotion(
+            f"{where}: no surface given and none of {terrain.names()} contains its contact point "
+            f"{np.round(phase.position, 4).tolist()}"
+        )
+
     def _external(self, settings: DynamicsSettings) -> tuple[np.ndarray, np.ndarray]:
         """(N, 3) external force / m and torque / m per knot (normalized)."""
         mids = (np.arange(1, self.N + 1) - 0.5) * self.dt
