@@ -236,3 +236,39 @@ def test_sticking_feet_do_not_creep_on_an_incline() -> None:
     hold(simulator, controller, 2000)
     after = simulator.effector_positions()
     assert max(float(np.linalg.norm(after[n] - before[n])) for n in before) < 2e-3
+
+
+def test_hand_contact_is_reported_on_the_hand() -> None:
+    """A TALOS hand pushed down (30 N) onto a table: the hand reports the contact and its torque lever."""
+    robot = load_robot("talos")
+    q0 = robot.standing_configuration()
+    hand = robot.effector_placements(q0)["left_hand"].translation
+    radius = robot.effector("left_hand").radius
+    top = hand[2] - radius  # the sphere touches the table top
+    x, y = hand[0], hand[1]
+    vertices = [
+        [x - 0.1, y - 0.1, top],
+        [x + 0.1, y - 0.1, top],
+        [x + 0.1, y + 0.1, top],
+        [x - 0.1, y + 0.1, top],
+    ]
+    ground = [[-2, -2, 0], [2, -2, 0], [2, 2, 0], [-2, 2, 0]]
+    terrain = Terrain.from_dicts(
+        [{"name": "ground", "vertices": ground}, {"name": "table", "vertices": vertices}]
+    )
+    simulator = Simulator(robot, terrain)
+    simulator.reset(q0)
+    hand_body = simulator.model.body(simulator.bridge_model.effectors["left_hand"].body_id).name
+    simulator.apply_external_wrench(hand_body, [0.0, 0.0, -30.0], np.zeros(3), 1.0)
+    hold(simulator, PostureHold.for_robot(robot), 300)
+    wrenches = simulator.contact_wrenches()
+    left = wrenches["left_hand"]
+    assert left.in_contact and left.force[2] > 5.0
+    assert not wrenches["right_hand"].in_contact
+    assert wrenches["left_sole"].in_contact and wrenches["right_sole"].in_contact
+    # one contact point at the bottom of the sphere, below the hand frame origin o (to within the tiny
+    # penetration and the sphere's tilt): torque about o = (p - o) x F with p - o = (0, 0, -r)
+    lever = np.array([0.0, 0.0, -radius])
+    np.testing.assert_allclose(
+        left.torque, np.cross(lever, left.force), atol=0.05 * radius * np.linalg.norm(left.force)
+    )
