@@ -52,7 +52,7 @@ class KinodynamicSettings:
         torque_limit_scale: fraction of robot.tau_max used by those rows, in (0, 1].
     """
 
-    iterations: int = 4
+    iterations: int = 6
     com_tolerance_m: float = 0.01
     lmom_tolerance: float = 0.1
     amom_tolerance: float = 0.05

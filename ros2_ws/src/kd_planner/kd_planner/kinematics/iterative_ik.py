@@ -25,8 +25,6 @@ import proxsuite
 from kd_planner.kinematics.problem import KinematicProblem
 from kd_planner.kinematics.tasks import integrate
 
-_DEBUG = False
-
 
 @dataclass(frozen=True)
 class IterativeIkReport:
@@ -100,8 +98,6 @@ def solve_iterative_ik(
                     continue
                 H += J.T @ J
                 g += J.T @ b.residual
-            if _DEBUG:
-                print(t, k, cost)
             if previous_cost - cost < 1e-10 * max(cost, 1e-12) and k > 0:
                 iterations[t] = k
                 break

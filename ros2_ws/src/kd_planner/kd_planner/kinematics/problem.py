@@ -110,14 +110,25 @@ class KinematicProblem:
         """v_t = (q_t (-) q_{t-1}) / Delta_t (17c)."""
         return configuration_difference(self.robot, q_prev, q) / self.dts[t - 1]
 
-    def blocks(self, t: int, q: np.ndarray, kin: KnotKinematics) -> list[ResidualBlock]:
-        """Weighted residual blocks of knot t >= 1 given the whole trajectory q (N, nq)."""
+    def blocks(
+        self, t: int, q: np.ndarray, kin: KnotKinematics, jacobians: bool = True
+    ) -> list[ResidualBlock]:
+        """Weighted residual blocks of knot t >= 1 given the whole trajectory q (N, nq).
+
+        With ``jacobians=False`` only the residuals are exact (Jacobians are zero),
+        which is what cost evaluations (line searches) need.
+        """
+        zero = np.zeros((self.nv, self.nv))
+
+        def diff_jac(qa: np.ndarray, qb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return difference_jacobians(self.robot, qa, qb) if jacobians else (zero, zero)
+
         s = self.settings
         m = self.evaluator.mass
         dt = self.dts[t - 1]
         out: list[ResidualBlock] = []
         # Velocity (17c) and its Jacobians.
-        D0, D1 = difference_jacobians(self.robot, q[t - 1], q[t])
+        D0, D1 = diff_jac(q[t - 1], q[t])
         v_t = configuration_difference(self.robot, q[t - 1], q[t]) / dt
         Jv = {t: D1 / dt, t - 1: D0 / dt}
         # CoM.
@@ -153,10 +164,14 @@ class KinematicProblem:
                 wo = np.sqrt(s.weight_contact_orientation if mode == STANCE else s.weight_swing_orientation)
                 R_ref = self._reference_rotations[t, e]
                 err = orientation_error(kin.rotations[e], R_ref)
-                jac = orientation_error_jacobian(kin.rotations[e], R_ref, kin.J_rot[e])
+                jac = (
+                    orientation_error_jacobian(kin.rotations[e], R_ref, kin.J_rot[e])
+                    if jacobians
+                    else np.zeros((3, self.nv))
+                )
                 out.append(ResidualBlock(f"orientation[{e}]", wo * err, {t: wo * jac}))
         # Posture.
-        Dr0, Dr1 = difference_jacobians(self.robot, self.q_ref, q[t])
+        _, Dr1 = diff_jac(self.q_ref, q[t])
         dpost = configuration_difference(self.robot, self.q_ref, q[t])
         wpost = np.concatenate(
             [
@@ -175,7 +190,7 @@ class KinematicProblem:
         wa = np.sqrt(s.weight_acceleration)
         if t >= 2:
             dtp = self.dts[t - 2]
-            P0, P1 = difference_jacobians(self.robot, q[t - 2], q[t - 1])
+            P0, P1 = diff_jac(q[t - 2], q[t - 1])
             v_prev = configuration_difference(self.robot, q[t - 2], q[t - 1]) / dtp
             jac_a = {
                 t: wa * Jv[t] / dt,
@@ -192,7 +207,7 @@ class KinematicProblem:
         return out
 
     def knot_cost(self, t: int, q: np.ndarray, kin: KnotKinematics) -> float:
-        return float(sum(np.sum(b.residual**2) for b in self.blocks(t, q, kin)))
+        return float(sum(np.sum(b.residual**2) for b in self.blocks(t, q, kin, jacobians=False)))
 
     def joint_bounds(self, q: np.ndarray, t: int) -> tuple[np.ndarray, np.ndarray]:
         """Bounds on dq_t,joints from (17f) only (always contain 0)."""

@@ -78,8 +78,8 @@ class KinematicsSettings:
     ik_max_iterations: int = 12
     ik_tolerance: float = 1e-5
     horizon: bool = True
-    horizon_max_iterations: int = 4
-    horizon_tolerance: float = 5e-3
+    horizon_max_iterations: int = 6
+    horizon_tolerance: float = 1e-3
     enforce_velocity_limits: bool = True
     velocity_limit_scale: float = 1.0
     reach_tolerance_m: float = 0.02

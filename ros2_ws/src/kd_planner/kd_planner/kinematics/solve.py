@@ -28,7 +28,7 @@ from kd_planner.dynamics.trajectory import CentroidalTrajectory
 from kd_planner.kinematics.consensus import effector_clearance, solve_consensus
 from kd_planner.kinematics.horizon import solve_horizon
 from kd_planner.kinematics.iterative_ik import solve_iterative_ik
-from kd_planner.kinematics.problem import KinematicProblem
+from kd_planner.kinematics.problem import KinematicProblem, evaluate_trajectory
 from kd_planner.kinematics.result import KinematicsReport, KinematicsResult
 from kd_planner.kinematics.settings import KinematicsSettings
 from kd_planner.kinematics.swing import FREE, STANCE, SWING, build_effector_references
@@ -249,8 +249,6 @@ def solve_kinematics(
     if check_reach:
         positions, _ = _forward(problem, q)
         _check_reachability(problem, positions, 3.0 * settings.reach_tolerance_m)
-    from kd_planner.kinematics.problem import evaluate_trajectory
-
     _, cost_ik = evaluate_trajectory(problem, q, derivatives=False)
     horizon_iterations = 0
     failures = ik_report.qp_failures
