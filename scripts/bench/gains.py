@@ -145,7 +145,7 @@ def arm_section(quick: bool) -> tuple[list[dict], dict]:
             e, sol = arm_entry("process", w, 1.0, {"measurement_noise": 0.0}, form)
             entries.append(e)
             if sol is not None and form == "exact":
-                curves["process"].append((w, sol))
+                curves["process"].append((w, sol[1]))
     regimes = [(1.0, {"process_noise": 1e-3}), (0.0, {"process_noise": 1e-3})]
     if not quick:
         regimes += [(-1.0, {"process_noise": 1e-3}), (1.0, {"process_noise": 0.0, "initial_covariance": 1e-3}),
@@ -156,7 +156,7 @@ def arm_section(quick: bool) -> tuple[list[dict], dict]:
             e, sol = arm_entry("measurement", g, sigma, regime)
             entries.append(e)
             if sol is not None and sigma == 1.0 and regime.get("process_noise") == 1e-3:
-                curves["measurement"].append((g, sol))
+                curves["measurement"].append((g, sol[1]))
             print("arm", json.dumps({k: e[k] for k in ("noise_type", "level", "sigma", "gain_norm_at_viapoints")}),
                   flush=True)  # fmt: skip
     return entries, curves
@@ -204,6 +204,7 @@ def car_section(quick: bool) -> tuple[list[dict], dict]:
                 converged=result.converged, cost=result.cost,
                 gain_norm_at_viapoints=[float(np.linalg.norm(result.L[k])) for k in quartiles],
                 gain_norm_mean=float(np.mean(np.linalg.norm(result.L, axis=(1, 2)))),
+                clamped_fraction=float(np.mean(~result.free)),
                 controls_within_bounds=within_bounds(problem, result.controls),
             )  # fmt: skip
             curves[noise_type].append((level, result))
@@ -286,8 +287,6 @@ def main(argv: list[str] | None = None) -> int:
         car_entries, car_curves = car_section(args.quick)
     fig34 = args.json.parent / "gains_fig34_arm.png"
     fig36 = args.json.parent / "gains_fig36_car.png"
-    plot_arm(arm_curves, fig34)
-    plot_car(car_curves, fig36)
     report = {
         "timing": timing,
         "noise_study": arm_entries + car_entries,
@@ -295,6 +294,8 @@ def main(argv: list[str] | None = None) -> int:
                  "quick": args.quick},
     }  # fmt: skip
     args.json.write_text(json.dumps(report, indent=1))
+    plot_arm(arm_curves, fig34)
+    plot_car(car_curves, fig36)
     print(f"wrote {args.json}, {fig34}, {fig36}")
     return 0
 
