@@ -270,5 +270,5 @@ def test_hand_contact_is_reported_on_the_hand() -> None:
     # penetration and the sphere's tilt): torque about o = (p - o) x F with p - o = (0, 0, -r)
     lever = np.array([0.0, 0.0, -radius])
     np.testing.assert_allclose(
-        left.torque, np.cross(lever, left.force), atol=0.05 * radius * np.linalg.norm(left.force)
+        left.torque, np.cross(lever, left.force), atol=float(0.05 * radius * np.linalg.norm(left.force))
     )

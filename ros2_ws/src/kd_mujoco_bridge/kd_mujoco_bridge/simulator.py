@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from kd_core.robots import RobotModel
 from kd_core.terrain import Terrain
@@ -291,7 +292,7 @@ class Simulator:
         return bid
 
     def apply_external_wrench(
-        self, body: str, force: np.ndarray, torque: np.ndarray, duration_sec: float
+        self, body: str, force: ArrayLike, torque: ArrayLike, duration_sec: float
     ) -> None:
         """Apply ``(force, torque)`` (world frame, at the body's CoM) for ``duration_sec``.
 
