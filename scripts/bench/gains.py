@@ -111,7 +111,7 @@ def timing_section(use_planner: bool, sigmas: tuple[float, ...]) -> list[dict]:
 
 def arm_entry(
     noise_type: str, level: float, sigma: float, regime: dict, form: str = "exact"
-) -> tuple[dict, object]:
+) -> tuple[dict, tuple | None]:
     kwargs: dict[str, Any] = dict(regime)
     kwargs["process_noise" if noise_type == "process" else "measurement_noise"] = level
     problem = TwoLinkArmProblem(**kwargs)
