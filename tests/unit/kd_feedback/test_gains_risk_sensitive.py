@@ -284,3 +284,36 @@ def test_model_validation_names_the_bad_array() -> None:
         dataclasses.replace(model, Ruu=np.zeros((5, 2, 2))).validate()
     with pytest.raises(InvalidPlan, match="A holds NaN"):
         dataclasses.replace(model, A=np.full((5, 2, 2), np.nan)).validate()
+
+
+@pytest.mark.parametrize("sigma", [0.0, 0.2, -0.5])
+def test_exact_merit_equals_monte_carlo_risk_sensitive_cost(sigma: float) -> None:
+    r"""The merit of the exact form is :math:`\tfrac1\sigma \log E[e^{\sigma J}]` of the closed loop
+    (true system, EKF of (40)-(41), policy u = L x_hat), here estimated from 400k seeded rollouts."""
+    A, B, Q, R, QN, omega, gamma, N = 1.0, 1.0, 1.0, 0.5, 2.0, 0.2, 0.3, 8
+    model = LinearQuadraticModel(
+        A=np.full((N, 1, 1), A), B=np.full((N, 1, 1), B), F=np.ones((N, 1, 1)),
+        process_factor=np.full((N, 1, 1), np.sqrt(omega)), measurement_factor=np.full((N, 1, 1), np.sqrt(gamma)),
+        q=np.zeros(N + 1), qx=np.zeros((N + 1, 1)), Qxx=np.concatenate([np.full((N, 1, 1), Q), [[[QN]]]]),
+        qu=np.zeros((N, 1)), Pxu=np.zeros((N, 1, 1)), Ruu=np.full((N, 1, 1), R), Sigma0=np.zeros((1, 1)),
+    )  # fmt: skip
+    est = compute_estimator_gains(model)
+    bp = risk_sensitive_backward_pass(model, est.K, sigma, "exact")
+    rng = np.random.default_rng(0)
+    samples = 400_000
+    x = np.zeros(samples)
+    xh = np.zeros(samples)
+    J = np.zeros(samples)
+    for k in range(N):
+        u = bp.L[k, 0, 0] * xh
+        J += 0.5 * Q * x**2 + 0.5 * R * u**2
+        w = np.sqrt(omega) * rng.standard_normal(samples)
+        g = np.sqrt(gamma) * rng.standard_normal(samples)
+        K = est.K[k, 0, 0]
+        x, xh = A * x + B * u + w, A * xh + B * u + K * (x - xh) + K * g
+    J += 0.5 * QN * x**2
+    if sigma == 0.0:
+        estimate = float(np.mean(J))
+    else:
+        estimate = float(np.log(np.mean(np.exp(sigma * J))) / sigma)
+    assert abs(estimate - bp.merit) < 0.02 * bp.merit, (estimate, bp.merit)
