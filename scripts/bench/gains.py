@@ -58,6 +58,7 @@ from kd_feedback.gains import (  # noqa: E402
 from kd_feedback.gains.arm import task_state  # noqa: E402
 from kd_feedback.gains.blas_threads import single_threaded_blas  # noqa: E402
 from kd_feedback.gains.diagnostics import noise_terms  # noqa: E402
+from kd_feedback.gains.resample import resample_plan  # noqa: E402
 
 
 def real_or_synthetic_plan(robot_name: str, motion: str, use_planner: bool):
@@ -78,29 +79,39 @@ def real_or_synthetic_plan(robot_name: str, motion: str, use_planner: bool):
     return robot, plan, f"synthetic {plan.motion_name} (reference_plans)"
 
 
-def timing_section(use_planner: bool, sigmas: tuple[float, ...]) -> list[dict]:
+def timing_section(use_planner: bool, cases: tuple[tuple[float, float | None], ...]) -> list[dict]:
+    """compute_gains per plan and (sigma, wb_sigma); wall and CPU seconds, also per sub-problem."""
     out = []
     for robot_name, motion in (("solo12", "jump"), ("talos", "stairs_up")):
         robot, plan, source = real_or_synthetic_plan(robot_name, motion, use_planner)
-        for sigma in sigmas:
-            settings = GainSettings(sigma=sigma)
-            rs = RiskSensitiveSettings(sigma=sigma, max_iterations=0, warm_start=False)
-            entry = {"robot": robot_name, "motion": motion, "plan_source": source, "knots": plan.num_knots,
-                     "sigma": sigma}  # fmt: skip
+        for sigma, wb_sigma in cases:
+            settings = GainSettings(sigma=sigma, wb_sigma=wb_sigma)
+            entry: dict[str, Any] = {"robot": robot_name, "motion": motion, "plan_source": source,
+                                     "knots": plan.num_knots, "sigma": sigma, "wb_sigma": wb_sigma}  # fmt: skip
             try:
                 with single_threaded_blas():
-                    t0 = time.perf_counter()
+                    rs = RiskSensitiveSettings(sigma=sigma, max_iterations=0, warm_start=False)
+                    t0, c0 = time.perf_counter(), time.process_time()
                     cp = CentroidalProblem(plan, robot, settings)
                     risk_sensitive_gains(cp, cp.states, cp.controls, rs)
                     entry["centroidal_sec"] = time.perf_counter() - t0
-                    t0 = time.perf_counter()
-                    wb = WholeBodyProblem(plan, robot, settings)
-                    risk_sensitive_gains(wb, np.zeros((wb.horizon + 1, wb.state_dim)), wb.controls, rs)
+                    entry["centroidal_cpu_sec"] = time.process_time() - c0
+                    fine, _ = resample_plan(plan, settings.wb_max_step_sec)
+                    entry["whole_body_steps"] = fine.num_knots - 1
+                    rs_wb = RiskSensitiveSettings(
+                        sigma=sigma if wb_sigma is None else wb_sigma, max_iterations=0, warm_start=False
+                    )
+                    t0, c0 = time.perf_counter(), time.process_time()
+                    wb = WholeBodyProblem(fine, robot, settings)
+                    risk_sensitive_gains(wb, np.zeros((wb.horizon + 1, wb.state_dim)), wb.controls, rs_wb)
                     entry["whole_body_sec"] = time.perf_counter() - t0
-                t0 = time.perf_counter()
+                    entry["whole_body_cpu_sec"] = time.process_time() - c0
+                t0, c0 = time.perf_counter(), time.process_time()
                 gains = compute_gains(plan, robot, settings)
                 entry["compute_gains_sec"] = time.perf_counter() - t0
+                entry["compute_gains_cpu_sec"] = time.process_time() - c0
                 entry["gain_max_abs"] = {k: float(np.max(np.abs(v))) for k, v in gains.gains.items()}
+                entry["breakdown"] = False
             except RiskSensitiveBreakdown as exc:
                 entry["breakdown"] = True
                 entry["sigma_max"] = exc.sigma_max
@@ -281,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    timing = timing_section(not args.no_planner, (0.0, 1e-3))
+    timing = timing_section(not args.no_planner, ((0.0, None), (1e-3, None), (1e-3, 1e-4)))
     with single_threaded_blas():
         arm_entries, arm_curves = arm_section(args.quick)
         car_entries, car_curves = car_section(args.quick)
