@@ -234,7 +234,7 @@ def risk_sensitive_backward_pass(
         dV += (float(l @ g), 0.5 * float(l @ H @ l))
         l_out[k], L_out[k], H_out[k], free_out[k] = l, L, H, free
     if not (np.all(np.isfinite(S)) and np.all(np.isfinite(L_out)) and np.isfinite(merit)):
-        raise BreakdownDetected(0, 0.0)
+        raise FloatingPointError("backward pass: the value function overflowed (non-finite S or L)")
     return BackwardPassResult(l=l_out, L=L_out, S=S, s=s, H=H_out, free=free_out, dV=dV, merit=merit)
 
 
@@ -289,7 +289,7 @@ def certainty_equivalent_backward_pass(
         dV += (float(l @ g), 0.5 * float(l @ H @ l))
         l_out[k], L_out[k], H_out[k] = l, L, H
     if not (np.all(np.isfinite(S)) and np.all(np.isfinite(L_out))):
-        raise NotPositiveDefinite(0)
+        raise FloatingPointError("backward pass: the value function overflowed (non-finite S or L)")
     return BackwardPassResult(
         l=l_out, L=L_out, S=S, s=s, H=H_out, free=np.ones((N, m), dtype=bool), dV=dV, merit=merit
     )

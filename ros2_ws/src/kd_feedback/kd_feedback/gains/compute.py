@@ -90,7 +90,8 @@ def compute_gains(plan: MotionPlan, robot: RobotModel, settings: GainSettings | 
         InvalidCovariance: negative or non-finite noise levels in ``settings``.
         RiskSensitiveBreakdown: sigma too large for this plan; the message names the largest
             admissible sigma.
-        SolverFailed: the recursion failed (indefinite H) or the time limit was exceeded.
+        SolverFailed: the recursion failed (indefinite H, overflow) or the centroidal stage alone
+            used up ``time_limit_sec`` (checked before the whole-body stage starts).
     """
     settings = settings or GainSettings()
     try:
@@ -122,9 +123,6 @@ def compute_gains(plan: MotionPlan, robot: RobotModel, settings: GainSettings | 
             raise
         except (np.linalg.LinAlgError, FloatingPointError, ValueError) as exc:
             raise SolverFailed(f"compute_gains: numerical failure: {exc}") from exc
-    elapsed = time.perf_counter() - start
-    if elapsed > settings.time_limit_sec:
-        raise SolverFailed(f"compute_gains: took {elapsed:.1f} s > time_limit_sec={settings.time_limit_sec}")
     out = FeedbackGains(
         plan_id=plan.plan_id, times=plan.times.copy(), gains=gains,
         descriptions={name: DESCRIPTIONS[name] for name in gains},

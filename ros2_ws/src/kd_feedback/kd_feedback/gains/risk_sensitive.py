@@ -386,6 +386,8 @@ def risk_sensitive_gains(
             break
         except BreakdownDetected as exc:
             raise _breakdown_error(problem, states, controls, settings, lam, exc.knot) from None
+        except (FloatingPointError, np.linalg.LinAlgError) as exc:
+            raise SolverFailed(f"risk-sensitive gains along the nominal: {exc}") from exc
         except NotPositiveDefinite as exc:
             lam = max(settings.regularization_min, lam * settings.regularization_factor)
             if lam > settings.regularization_max:
