@@ -97,7 +97,7 @@ class HidSettings:
     fast_path_max_iter: int = 200
     level1_task_blend: float = 1e-3
     eps_primal_infeasibility: float = 1e-12
-    fast_path_eps_primal_infeasibility: float = 1e-4
+    fast_path_eps_primal_infeasibility: float = 1e-12
     exact_tolerance: float = 1e-7
     failure_violation: float = 1e-4
     saturation_tolerance: float = 1e-3
@@ -363,7 +363,7 @@ class HierarchicalInverseDynamics:
         self._build_rank2_objective(state, layout, problem)
         levels = 1
         # Fast path: rank 1 met exactly (its optimum is zero), then one QP is the whole cascade.
-        # the exact attempt may be infeasible for real: detect it early and cheaply
+        # the exact attempt may be infeasible for real (torque limits): bounded by fast_path_max_iter
         problem.qp2.settings.max_iter = s.fast_path_max_iter if layout.n_force else s.max_iter
         if layout.n_force:
             problem.qp2.settings.eps_primal_inf = s.fast_path_eps_primal_infeasibility
