@@ -141,7 +141,12 @@ def main() -> int:
             cases.append(row)
     out = Path(args.json)
     out.parent.mkdir(parents=True, exist_ok=True)
-    meta = {"cpu_count": os.cpu_count(), "platform": platform.platform(), "mujoco": mujoco.__version__}
+    meta = {
+        "cpu_count": os.cpu_count(),
+        "load_average_1_5_15min": list(os.getloadavg()),
+        "platform": platform.platform(),
+        "mujoco": mujoco.__version__,
+    }
     out.write_text(json.dumps({"cases": cases, "machine": meta}, indent=2))
     print(f"wrote {out}")
     return 0
