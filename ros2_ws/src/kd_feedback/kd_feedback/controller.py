@@ -625,11 +625,14 @@ class Controller:
         last = self._last_contacts
         if last is not None and len(last) == len(contacts):
             same = all(
-                a.effector == b.effector
-                and a.kind == b.kind
-                and a.friction == b.friction
-                and a.max_normal_force == b.max_normal_force
-                and np.array_equal(a.rotation, b.rotation)
+                a is b
+                or (
+                    a.effector == b.effector
+                    and a.kind == b.kind
+                    and a.friction == b.friction
+                    and a.max_normal_force == b.max_normal_force
+                    and np.array_equal(a.rotation, b.rotation)
+                )
                 for a, b in zip(last, contacts)
             )
             if same:
