@@ -8,7 +8,9 @@ kd_iterations, dynamics_sec, kinematics_sec, total_sec, com_error_max_m,
 lmom_error_max, amom_error_max (kinematic vs dynamic, normalized by mass),
 contact_slip_max_m, joint_limit_violation_max, velocity_limit_violation_max,
 swing_error_max_m, kinematics_to_dynamics_time_ratio, status (converged |
-max_iterations | error: <message>). Besides, ``"environment"`` records the
+max_iterations | error: <message>). ``"scaling"`` re-runs Solo12 trot and Talos
+walk with 200 timesteps over the same duration (the thesis compares the
+kinematics and dynamics times at 200 knots). ``"environment"`` records the
 BLAS thread count: the banded factorizations of problem (18) are small, and
 multi-threaded BLAS on a shared 2-core machine makes them several times
 slower, so the script pins one thread unless OMP_NUM_THREADS is set.
@@ -33,7 +35,10 @@ for pkg in ("kd_core", "kd_planner"):
 
 from kd_core import KdError, load_robot  # noqa: E402
 from kd_planner.kinodynamic import plan_motion  # noqa: E402
-from kd_planner.motion_file import list_motions, load_motion  # noqa: E402
+from kd_planner.motion_file import list_motions, load_motion, motion_path, parse_motion  # noqa: E402
+
+# Re-discretized cases for the thesis' comparison at 200 knots (Sec. 4.3.2).
+SCALING_CASES = (("solo12", "trot"), ("talos", "walk"))
 
 
 def run_case(robot_name: str, motion: str, iterations: int | None) -> dict:
@@ -74,6 +79,43 @@ def run_case(robot_name: str, motion: str, iterations: int | None) -> dict:
     return case
 
 
+def run_scaling_case(robot_name: str, motion: str, count: int) -> dict:
+    """The shipped motion with ``count`` timesteps over the same duration (dt scaled)."""
+    import yaml
+
+    data = yaml.safe_load(motion_path(robot_name, motion).read_text())
+    knots = data["knots"]
+    duration = knots["count"] * knots["dt"]
+    ratio = duration / count / knots["dt"]
+    knots.update(count=count, dt=duration / count)
+    for key in ("dt_min", "dt_max"):
+        if key in knots:
+            knots[key] = knots[key] * ratio
+    spec = parse_motion(yaml.safe_dump(data), source=f"{robot_name}/{motion}@{count}")
+    robot = load_robot(robot_name)
+    case: dict = {"robot": robot_name, "motion": motion, "knots": count + 1}
+    try:
+        plan = plan_motion(spec, robot)
+    except KdError as exc:
+        case["status"] = f"error: {type(exc).__name__}: {exc}"
+        return case
+    s = plan.stats
+    case.update(
+        kd_iterations=s.kd_iterations,
+        dynamics_sec=s.dynamics_sec,
+        kinematics_sec=s.kinematics_sec,
+        total_sec=s.total_sec,
+        kinematics_to_dynamics_time_ratio=s.kinematics_sec / max(s.dynamics_sec, 1e-9),
+        com_error_max_m=s.com_error_max_m,
+        lmom_error_max=s.lmom_error_max,
+        amom_error_max=s.amom_error_max,
+        contact_slip_max_m=s.extra["contact_slip_max_m"],
+        joint_limit_violation_max=s.extra["joint_limit_violation_max"],
+        status=s.status,
+    )
+    return case
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -82,6 +124,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robot", default=None, help="only this robot")
     parser.add_argument("--motion", default=None, help="only this motion (with --robot)")
     parser.add_argument("--iterations", type=int, default=None, help="override kinodynamic.iterations")
+    parser.add_argument(
+        "--scaling-knots", type=int, default=200, help="timesteps of the re-discretized cases (0: skip them)"
+    )
     args = parser.parse_args(argv)
     names = list_motions()
     cases = []
@@ -94,8 +139,17 @@ def main(argv: list[str] | None = None) -> int:
         case = run_case(robot_name, motion, args.iterations)
         print(json.dumps(case), flush=True)
         cases.append(case)
+    scaling = []
+    if args.scaling_knots > 0 and not args.motion:
+        for robot_name, motion in SCALING_CASES:
+            if args.robot and robot_name != args.robot:
+                continue
+            case = run_scaling_case(robot_name, motion, args.scaling_knots)
+            print(json.dumps(case), flush=True)
+            scaling.append(case)
     out = {
         "cases": cases,
+        "scaling": scaling,
         "environment": {
             "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
             "cpu_count": os.cpu_count(),

@@ -75,7 +75,7 @@ class KinematicsSettings:
     damping: float = 1e-6
     swing_height_m: float = 0.05
     hand_swing_height_m: float = 0.0
-    ik_max_iterations: int = 12
+    ik_max_iterations: int = 6
     ik_tolerance: float = 1e-5
     horizon: bool = True
     horizon_max_iterations: int = 6
