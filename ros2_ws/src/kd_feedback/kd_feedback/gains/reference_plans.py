@@ -152,18 +152,18 @@ def jump_plan(robot: RobotModel, dt: float = 0.01, push_sec: float = 0.3, flight
 
 
 def walking_plan(robot: RobotModel, steps: int = 4, step_sec: float = 0.8, dt: float = 0.01) -> MotionPlan:
-    """Alternating single support on the first two feet (hands inactive), CoM shifting over the stance foot."""
+    """Alternating single support on the first two feet (hands inactive), the CoM at rest.
+
+    A contact-switching test case, not a walk: the stance foot carries the weight and, for flat
+    feet, the torque that keeps the angular momentum constant (its CoP need not lie in the sole).
+    """
     times = np.arange(int(round(steps * step_sec / dt)) + 1) * dt
     feet = np.flatnonzero(_feet(robot))[:2]
     active = np.zeros((times.size, len(robot.end_effectors)), dtype=bool)
-    acc = np.zeros((times.size, 3))
-    w = np.pi / step_sec
     for j, t in enumerate(times):
         phase = int(t // step_sec)
         s = (t % step_sec) / step_sec
         active[j, feet] = True
         if 0.2 < s < 0.8 and 0 < phase < steps - 1:
             active[j, feet[(phase + 1) % 2]] = False
-        acc[j, 1] = 0.02 * w**2 * np.sin(w * t) * (1 if phase % 2 else -1) * 0.0
-        acc[j, 0] = 0.05 * w**2 * np.cos(2 * w * t) * 0.0
-    return synthetic_plan(robot, times, active, acc, "walk")
+    return synthetic_plan(robot, times, active, np.zeros((times.size, 3)), "walk")
