@@ -81,6 +81,17 @@ def test_swing_foot_plan_lifts_the_foot_with_zero_force():
     _, sim, interface, controller = make_loop("solo12", plan.q[0], plan.v[0])
     controller.execute(plan)
     swing_errors, heights, forces = [], [], []
+    bounds = []  # (plan time, normal-force bound of HR_FOOT) after it is back in stance
+    solve = controller.hid.solve
+
+    def recording_solve(state, contacts, swing=()):
+        for c in contacts:
+            in_plan = controller.mode == "execute"
+            if in_plan and c.effector == "HR_FOOT" and controller._stance_since.get("HR_FOOT", 0.0) > 0.0:
+                bounds.append((state.q[0], c.max_normal_force))
+        return solve(state, contacts, swing)
+
+    controller.hid.solve = recording_solve  # type: ignore[method-assign]
 
     def on_tick(state, report):
         if report.mode == "execute" and "HR_FOOT" not in report.stance:
@@ -97,6 +108,13 @@ def test_swing_foot_plan_lifts_the_foot_with_zero_force():
     assert np.median(forces) < 1e-6  # in the air, nothing pushes on it
     assert {len(r.stance) for r in reports} == {3, 4}
     assert controller.failures == 0
+    # touch-down blend: the normal-force bound ramps from 5 % to full over touchdown_blend_sec
+    full = 3.0 * robot.mass * 9.81
+    blend_ticks = int(controller.settings.touchdown_blend_sec / controller.settings.dt)
+    assert bounds and bounds[0][1] <= 0.1 * full
+    assert all(b <= full + 1e-9 for _, b in bounds)
+    assert bounds[blend_ticks + 1][1] == pytest.approx(full)
+    assert all(b1 >= b0 for (_, b0), (_, b1) in zip(bounds[: blend_ticks + 2], bounds[1 : blend_ticks + 2]))
 
 
 def test_plan_with_gains_uses_them():
