@@ -57,7 +57,7 @@ class BranchAndBoundSettings:
     integrality_tolerance: float = 1e-5
     dive: bool = True
     rounding_heuristic: bool = True
-    solver_tolerance: float = 1e-8
+    solver_tolerance: float = 1e-7
     solver_max_iter: int = 200
 
 
