@@ -7,6 +7,7 @@ Scenarios: ``load_scenario(name)``, ``parse_scenario(text)``, ``list_scenarios()
 from kd_planner.contacts.branch_and_bound import (
     BranchAndBoundResult,
     BranchAndBoundSettings,
+    solve_assignment,
     solve_branch_and_bound,
 )
 from kd_planner.contacts.conic_program import Affine, ConicProgramBuilder, MixedIntegerConicProgram
@@ -44,5 +45,6 @@ __all__ = [
     "load_scenario",
     "parse_scenario",
     "plan_contacts",
+    "solve_assignment",
     "solve_branch_and_bound",
 ]
