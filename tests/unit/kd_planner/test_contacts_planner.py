@@ -416,3 +416,35 @@ def test_tiny_time_limit_never_hangs() -> None:
     else:
         assert result.status == "time_limit"
         assert result.gap >= 0.0
+
+
+def test_yaw_sectors_approximate_sine_and_cosine(talos) -> None:
+    """The hull-form chords of the SOC model: exact at breakpoints, error <= 1 - cos(w / 2)."""
+    terrain, sequence = _small_walk(2, velocity=0.0)
+    circles = ((np.array([0.0, 0.0]), 0.45),)
+    sequence = replace(sequence, default_limits=replace(TALOS_LIMITS, circles=circles))
+    settings = ContactPlannerSettings(dynamics_model="none", reachability="soc", yaw_sectors=4)
+    problem = build_contact_problem(terrain, talos, sequence, settings)
+    program = problem.program
+    lo, hi = sequence.yaw_range
+    width = (hi - lo) / 4
+    n = 2
+    names = program.names
+    sector = [i for i, name in enumerate(names) if name.startswith(f"S[{n},")]
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        theta = rng.uniform(lo, hi)
+        h = min(3, int((theta - lo) / width))
+        x = np.zeros(program.num_variables)
+        x[sector[h]] = 1.0
+        x[names.index(f"theta[{n},{h}]")] = theta
+        x[names.index(f"yaw[{n}]")] = theta
+        cos_e, sin_e = problem.yaw_cos_sin[n]
+        approx = np.array([cos_e.value(x)[0], sin_e.value(x)[0]])
+        assert np.linalg.norm(approx - [np.cos(theta), np.sin(theta)]) <= 1 - np.cos(width / 2) + 1e-12
+        assert np.linalg.norm(approx) <= 1.0 + 1e-12  # the chord lies inside the unit circle
+        for corner in (lo + h * width, lo + (h + 1) * width):  # exact at the sector's breakpoints
+            x[names.index(f"theta[{n},{h}]")] = corner
+            np.testing.assert_allclose(
+                [cos_e.value(x)[0], sin_e.value(x)[0]], [np.cos(corner), np.sin(corner)], atol=1e-12
+            )

@@ -135,6 +135,7 @@ class ContactProblem:
         dc_terms: (contact, knot, component) -> (a_bar, b_bar) expressions.
         fixed_surfaces: fixed contact index -> surface index.
         elastic: free contact index -> displacement expression (elastic diagnosis only).
+        yaw_cos_sin: contact index -> expressions of (cos theta, sin theta) (chords in the SOC model).
     """
 
     program: MixedIntegerConicProgram
@@ -157,6 +158,7 @@ class ContactProblem:
     fixed_surfaces: dict[int, int]
     offsets: dict[str, np.ndarray]
     elastic: dict[int, Affine] = field(default_factory=dict)
+    yaw_cos_sin: dict[int, tuple[Affine, Affine]] = field(default_factory=dict)
 
     @property
     def dynamic(self) -> bool:
@@ -865,4 +867,5 @@ def build_contact_problem(
         fixed_surfaces=fixed_surfaces,
         offsets=offsets,
         elastic=elastic_terms,
+        yaw_cos_sin=cos_sin,
     )
