@@ -448,3 +448,27 @@ def test_yaw_sectors_approximate_sine_and_cosine(talos) -> None:
             np.testing.assert_allclose(
                 [cos_e.value(x)[0], sin_e.value(x)[0]], [np.cos(corner), np.sin(corner)], atol=1e-12
             )
+
+
+def test_relinearize_equals_a_rebuild(talos) -> None:
+    """The iterative model's in-place update of the soft-constraint costs equals building anew."""
+    from kd_planner.contacts.formulation import relinearize
+    from kd_planner.contacts.planner import _linearization
+
+    terrain, sequence = _small_walk(2)
+    settings = ContactPlannerSettings(dynamics_model="iterative", time_step=0.1)
+    base = build_contact_problem(terrain, talos, sequence, settings)
+    x = solve_assignment(base.program, np.array([1.0, 0.0, 1.0, 0.0])[: base.program.binaries.size])[0]
+    if x is None:  # that assignment may be infeasible; take the relaxation's point instead
+        from kd_planner.contacts.branch_and_bound import solve_branch_and_bound
+
+        x = solve_branch_and_bound(base.program).x
+    assert x is not None
+    lin = _linearization(base, x)
+    rebuilt = build_contact_problem(terrain, talos, sequence, settings, linearization=lin).program
+    updated = relinearize(base, lin)
+    np.testing.assert_allclose(updated.q, rebuilt.q, atol=1e-10)
+    assert updated.c0 == pytest.approx(rebuilt.c0, abs=1e-10)
+    assert (updated.A != rebuilt.A).nnz == 0 and np.array_equal(updated.b, rebuilt.b)
+    point = np.random.default_rng(0).normal(size=updated.num_variables)
+    assert updated.objective(point) == pytest.approx(rebuilt.objective(point), rel=1e-12)

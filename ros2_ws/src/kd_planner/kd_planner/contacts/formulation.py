@@ -80,6 +80,7 @@ In ``none``, v_k is the finite difference (r_k - r_{k-1}) / Delta.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
@@ -136,6 +137,8 @@ class ContactProblem:
         fixed_surfaces: fixed contact index -> surface index.
         elastic: free contact index -> displacement expression (elastic diagnosis only).
         yaw_cos_sin: contact index -> expressions of (cos theta, sin theta) (chords in the SOC model).
+        pull_terms, pull_weight: per DC epigraph (contact, knot, component indices, epigraph, u, sign
+            of b in u = a +- b) and eta Delta: what ``relinearize`` needs for the soft constraint.
     """
 
     program: MixedIntegerConicProgram
@@ -159,6 +162,10 @@ class ContactProblem:
     offsets: dict[str, np.ndarray]
     elastic: dict[int, Affine] = field(default_factory=dict)
     yaw_cos_sin: dict[int, tuple[Affine, Affine]] = field(default_factory=dict)
+    pull_terms: list[tuple[int, int, tuple[int, int, int, int], Affine, Affine, float]] = field(
+        default_factory=list
+    )
+    pull_weight: float = 0.0
 
     @property
     def dynamic(self) -> bool:
@@ -731,6 +738,7 @@ def build_contact_problem(
 
     # --- Dynamics -------------------------------------------------------------------------
     dc_terms: dict[tuple[int, int, int], tuple[Affine, Affine]] = {}
+    pull_terms: list[tuple[int, int, tuple[int, int, int, int], Affine, Affine, float]] = []
     gvec = np.array([0.0, 0.0, -g])
     if dynamic:
         lin = linearization
@@ -808,6 +816,8 @@ def build_contact_problem(
                                 )
                         kappa.append((abar - bbar) * 0.25)
                         dc_terms[(n, k, i)] = (abar, bbar)
+                        pull_terms.append((n, k, (ia, ib, fa, fb), abar, u_plus, 1.0))
+                        pull_terms.append((n, k, (ia, ib, fa, fb), bbar, u_minus, -1.0))
                     kappa_total = kappa_total + Affine.stack(kappa)
                 B.add_equality(amom[k] - amom[k - 1] - times_dt(kappa_total * g, kappa_bar_total * g, k))
             # costs
@@ -868,4 +878,34 @@ def build_contact_problem(
         offsets=offsets,
         elastic=elastic_terms,
         yaw_cos_sin=cos_sin,
+        pull_terms=pull_terms,
+        pull_weight=weights.soft_constraint * dt,
     )
+
+
+def relinearize(problem: ContactProblem, linearization: Linearization) -> MixedIntegerConicProgram:
+    r"""The iterative model's program around ``linearization`` without rebuilding the problem.
+
+    Only the objective changes between iterations of the fixed-timing iterative model: each
+    epigraph a_bar >= ||u||^2 gets the soft-constraint cost eta Delta (a_bar - 2 u_bar^T u + ||u_bar||^2)
+    (Sec. 3.2.0.2), linear in x, so q and c0 are updated and every matrix is shared.
+    ``problem`` must have been built with ``linearization=None``.
+    """
+    prog = problem.program
+    q = prog.q.copy()
+    c0 = prog.c0
+    c_linear = prog.c_linear
+    q_linear = None if prog.q_linear is None else prog.q_linear.copy()
+    w = problem.pull_weight
+    for n, k, (ia, ib, fa, fb), epi, u, sign in problem.pull_terms:
+        lever_bar = linearization.positions.get(n, np.zeros(3)) - linearization.com[k]
+        f_bar = linearization.forces.get((n, k), np.zeros(3))
+        u_bar = np.array([lever_bar[ia], lever_bar[ib]]) + sign * np.array([f_bar[fa], -f_bar[fb]])
+        expr = epi - u.dot(2.0 * u_bar) + float(u_bar @ u_bar)
+        for col, coef in expr.rows[0].items():
+            q[col] += w * coef
+            if q_linear is not None:
+                q_linear[col] += w * coef
+        c0 += w * float(expr.const[0])
+        c_linear += w * float(expr.const[0])
+    return dataclasses.replace(prog, q=q, c0=c0, q_linear=q_linear, c_linear=c_linear)

@@ -33,6 +33,7 @@ that has to move the most is the one named in the ``InfeasibleProblem``.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -53,6 +54,7 @@ from kd_planner.contacts.formulation import (
     Linearization,
     build_contact_problem,
     contact_rotation,
+    relinearize,
 )
 from kd_planner.contacts.result import ContactPlanResult
 from kd_planner.contacts.sequence import ContactPlannerSettings, ContactSequence
@@ -346,12 +348,19 @@ def plan_contacts(
     nodes = 0
     relaxations = 0
     best: tuple[ContactProblem, BranchAndBoundResult] | None = None
+    base: ContactProblem | None = None
     iterations = 0
     for it in range(rounds):
         time_left = settings.time_limit_sec - (time.perf_counter() - t0)
         if time_left <= 0.0 and best is not None:
             break
-        problem = build_contact_problem(terrain, robot, sequence, settings, linearization=linearization)
+        if model == "iterative" and base is not None and linearization is not None:
+            # fixed timings: only the soft-constraint costs move, the matrices are shared
+            problem = dataclasses.replace(base, program=relinearize(base, linearization))
+        else:
+            problem = build_contact_problem(terrain, robot, sequence, settings, linearization=linearization)
+            if base is None:
+                base = problem
         guesses = []
         if previous_binaries is not None:
             guess = assignment_from_names(problem, previous_binaries)
