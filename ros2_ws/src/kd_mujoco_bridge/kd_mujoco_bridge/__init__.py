@@ -1,4 +1,26 @@
-"""kd_mujoco_bridge: MuJoCo simulation of kd_core robots (no rclpy in the library)."""
+"""kd_mujoco_bridge: MuJoCo simulation of kd_core robots (no rclpy in the library).
+
+Library (no ROS)::
+
+    from kd_core.robots import load_robot
+    from kd_mujoco_bridge import Simulator, PostureHold
+
+    robot = load_robot("talos")
+    simulator = Simulator(robot, terrain=None, timestep=1e-3)   # floor plane at z = 0
+    simulator.reset()                                 # robot.standing_configuration(), v = 0
+    q, v = simulator.state()                          # pinocchio conventions (base twist in the base frame)
+    simulator.step(tau)                               # (n,) torques, robot.joint_names order, clamped
+    force, torque, in_contact = simulator.contact_wrenches()["left_sole"]   # world frame, on the robot
+    simulator.apply_external_wrench("", force_xyz, torque_xyz, duration_sec=0.1)   # "" = the base
+    simulator.reset(q, v, terrain=terrain)            # rebuilds the MjModel for a new terrain
+
+Modules: ``model`` (MjSpec from the robot's URDF, parity settings, contact
+geoms, terrain solids), ``state`` (q, v <-> qpos, qvel), ``simulator``,
+``safety`` (the command gate of the node), ``posture_hold`` (PD + quasi-static
+feedforward used by tests and benchmarks), ``config`` (terrain files, SRDF
+postures). ROS nodes (import rclpy): ``node`` (``mujoco_bridge``),
+``hold_node`` (``posture_hold`` torque publisher), ``fast_io``.
+"""
 
 from kd_mujoco_bridge.config import load_terrain_file, posture_configuration, posture_names
 from kd_mujoco_bridge.errors import (
