@@ -462,3 +462,25 @@ def test_contact_plan_from_elsewhere_is_checked() -> None:
         plan = ContactPlan((bad, *spec.contact_plan.phases[1:]))
         with pytest.raises(InvalidMotion, match=needle.replace("[", r"\[").replace("]", r"\]")):
             build_dynamics_problem(dataclasses.replace(spec, contact_plan=plan), robot)
+
+
+def test_torque_limits_with_flat_feet_hold_after_convergence() -> None:
+    """Flat contacts: the z x f term of the moment is linearized; at convergence the limits hold."""
+    robot = load_robot("talos")
+    spec = spec_from(WALK)
+    q = np.tile(spec.q0, (spec.knots + 1, 1))
+    v = np.zeros((spec.knots + 1, robot.nv))
+    effectors = ("left_sole", "right_sole")
+    free = build_torque_limit_rows(robot, q, v, v, effectors)
+    reference = solve_dynamics(spec, robot).trajectory
+    moments = np.cross(reference.cops - reference.effector_positions, reference.forces) + reference.torques
+    peak = np.abs(free.joint_torques(reference.forces, moments)[1:]).max(axis=0)
+    scale = float(np.min(0.9 * peak.max() / robot.tau_max[free.joints]))
+    rows = build_torque_limit_rows(robot, q, v, v, effectors, scale=min(1.0, scale))
+    assert np.any(peak > rows.tau_max)  # the unconstrained plan violates the limits
+    result = solve_dynamics(spec, robot, torque_limits=rows)
+    assert result.report.converged
+    traj = result.trajectory
+    moments = np.cross(traj.cops - traj.effector_positions, traj.forces) + traj.torques
+    tau = rows.joint_torques(traj.forces, moments)[1:]
+    assert np.all(np.abs(tau) <= rows.tau_max + 1e-3 * rows.tau_max.max())
