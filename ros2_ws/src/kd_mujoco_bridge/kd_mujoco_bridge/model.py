@@ -101,12 +101,14 @@ class ContactParameters:
 
     Soft contact: ``solref = (timeconst, dampratio) = (0.005 s, 1)``: the
     contact behaves like a critically damped spring-damper with a 5 ms time
-    constant, the stiffest value MuJoCo recommends for a 1 ms step (time
-    constant >= 2 timesteps, here 5 for margin), so the static penetration
-    under the robot's weight is well below 1 mm; the default 0.02 s would let
-    a 90 kg humanoid sink several millimetres. ``solimp = (0.95, 0.99, 0.001)``:
-    impedance 0.95 at zero penetration rising to 0.99 at 1 mm, i.e. a hard
-    contact with little constraint softness.
+    constant, stiff but still 5 timesteps long (MuJoCo recommends a time
+    constant of at least 2 timesteps for stability); ``solimp = (0.95, 0.99,
+    0.001)``: impedance 0.95 at zero penetration rising to 0.99 at 1 mm, a hard
+    contact with little constraint softness. Measured at rest under the
+    posture hold (1 s): the feet penetrate 0.11 mm (Solo12) and 0.05 mm
+    (TALOS); MuJoCo's defaults (0.02 s, solimp 0.9/0.95) give 1.6 mm and
+    0.8 mm. The robot's standing configuration (feet exactly on z = 0 per
+    pinocchio) therefore rests without a visible drop.
 
     Friction stiffness: ``impratio = 10``, the ratio of the frictional to the
     normal constraint impedance. MuJoCo's soft constraints let a contact
