@@ -86,14 +86,18 @@ _COMPILER_TAG = (
 class ContactParameters:
     r"""Contact and integration settings of the simulated world.
 
-    Integrator: ``implicitfast``. MuJoCo integrates velocity-dependent forces
-    (joint limits' damping, contact damping through the constraint solver, any
-    passive damping) implicitly in its Jacobian-without-Coriolis form, which
-    is unconditionally stable for damping at the 1 ms step where semi-implicit
-    Euler is only conditionally stable; "fast" drops the Coriolis/centrifugal
-    derivative, which is negligible at 1 ms for legged robots, and keeps the
-    cost of one step close to Euler's. RK4 would be 4 times slower and gives
-    nothing for contact-rich motion (contacts are non-smooth).
+    Integrator: ``implicitfast``. It integrates the velocity derivatives of
+    the smooth forces (passive damping, actuator and tendon velocity terms)
+    implicitly and drops only the Coriolis/centrifugal derivative, at about
+    the cost of semi-implicit Euler; MuJoCo recommends it for most models. In
+    this model (no passive joint damping, armature 0 for parity, torque motors
+    without velocity terms) it behaves like Euler, and it stays stable if a
+    user adds passive damping, armature or velocity-dependent actuators, where
+    explicit handling at 1 ms would need small gains. RK4 would cost four
+    force evaluations per step and buys nothing for contact-rich motion
+    (contact forces are non-smooth). Note: the bridge's safety damping
+    ``-d qdot`` is a torque command computed from the state (explicit), so its
+    gain must respect d dt / I_joint < 2 (the defaults do).
 
     Friction cone: ``elliptic`` (a true second-order cone
     :math:`\|f_t\| \le \mu f_n`), the cone the planner and the controller
