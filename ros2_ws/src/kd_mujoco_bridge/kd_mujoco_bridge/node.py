@@ -3,7 +3,8 @@ r"""The ``mujoco_bridge`` ROS 2 node: a ``Simulator`` on the graph.
 Run: ``python -m kd_mujoco_bridge.node --ros-args -p robot:=talos -p mode:=lockstep``.
 
 Topics (graph protocol, ARCHITECTURE.md §2), published every step in this
-order, all stamped with the sim time t of the state:
+order (a topic nobody subscribes to is skipped, re-checked every 0.1 s), all
+stamped with the sim time t of the state:
 ``/clock``, ``/base_state`` (nav_msgs/Odometry: pose in world, twist in the
 base frame = pinocchio v[0:6]), ``/contact_wrenches`` (world frame, on the
 robot, torque about the effector frame origin), then ``/joint_states``
@@ -11,8 +12,9 @@ robot, torque about the effector frame origin), then ``/joint_states``
 Subscribed: ``/joint_torque_cmd``. ``~/status`` (kd_msgs/BridgeStatus) at
 ``status_rate_hz`` of wall time. Services ``~/reset``, ``~/apply_wrench``.
 
-Stepping (one loop in the main thread; subscriptions and services run between
-steps through ``spin_once``, so they never race with ``mj_step``):
+Stepping (one loop in the main thread; commands are taken between steps by
+``fast_io.SubscriptionPoller``, services and parameter requests by
+``executor.spin_once`` at <= 20 Hz, so nothing races with ``mj_step``):
 
 * ``lockstep``: publish the state of t, spin until a valid command stamped t
   arrives or ``lockstep_wait_sec`` of wall time passed, step once with the
