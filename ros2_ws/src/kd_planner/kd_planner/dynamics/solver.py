@@ -29,7 +29,10 @@ Algorithm:
    tie-breaker biases), when e has not
    decreased by ``min_improvement`` (relative) for 3 iterations in the last
    phase ("insufficient_improvement"), at ``max_iterations`` or at the time
-   limit. The iterate with the lowest residual is returned.
+   limit. The feasible iterate (e <= tolerance) with the lowest cost (4a) is
+   returned, or, when none is feasible, the one with the lowest residual (so
+   time optimization never returns a worse motion than the feasible
+   nominal-time iterates it started from).
 """
 
 from __future__ import annotations
@@ -200,6 +203,7 @@ def solve_dynamics(
     objectives: list[float] = []
     statuses: list[str] = []
     best: tuple[float, np.ndarray, tuple[float, float, float]] | None = None
+    best_rank: tuple[int, float] = (2, np.inf)
     status = "max_iterations"
     stall = 0
     best_e = np.inf
@@ -282,8 +286,10 @@ def solve_dynamics(
         objectives.append(objective)
         stage_count[stage] += 1
         iter_times.append(time.perf_counter() - t_iter)
-        if best is None or res.value <= best[0] or (res.value <= s.tolerance and stage >= 1):
-            best = (res.value, x, (res.com, res.lmom, res.amom))
+        # keep the feasible iterate (e <= tolerance) of lowest cost, else the lowest residual
+        rank = (0, objective) if res.value <= s.tolerance else (1, res.value)
+        if best is None or rank <= best_rank:
+            best, best_rank = (res.value, x, (res.com, res.lmom, res.amom)), rank
         settled = len(objectives) >= 2 and abs(
             objectives[-1] - objectives[-2]
         ) <= s.objective_tolerance * max(1.0, abs(objectives[-1]))
