@@ -162,6 +162,7 @@ def plan_motion(
     consensus = None
     torque_rows = None
     torque_excess = 0.0
+    previous_slip = np.inf
     dyn = None
     kin: KinematicsResult | None = None
     errors = (np.inf, np.inf, np.inf)
@@ -201,6 +202,12 @@ def plan_motion(
             f"CoM {errors[0] * 100:.2f} cm, l/m {errors[1]:.3f} m/s, k/m {errors[2]:.4f} m^2/s, "
             f"slip {kin.report.contact_slip_max_m * 1000:.2f} mm"
         )
+        slip = kin.report.contact_slip_max_m
+        if slip > 3.0 * kin_settings.reach_tolerance_m and slip > 0.8 * previous_slip:
+            # A stance target far out of reach that the consensus does not bring closer: stop early.
+            say(f"[{spec.name}] pass {iterations}: stance error {slip:.3f} m is not decreasing; giving up")
+            break
+        previous_slip = slip
         if kd_settings.torque_limits:
             torque_rows = build_torque_limit_rows(
                 robot, kin.q, kin.v, kin.a, traj.effectors, scale=kd_settings.torque_limit_scale
