@@ -194,36 +194,46 @@ def car_section(quick: bool) -> tuple[list[dict], dict]:
                     "controls_within_bounds": within_bounds(base, neutral.controls),
                     "clamped_fraction": float(np.mean(~neutral.free))})  # fmt: skip
     sigma = 1.0
-    plan = [("process", w, {"measurement_noise": 0.0}) for w in (1e-5, 3e-5, 1e-4, 3e-4)]
-    plan += [("measurement", g, {"process_noise": 1e-4}) for g in (0.0, 1e-4, 1e-3, 1e-2)]
+    plan = [("process", w, {"measurement_noise": 0.0}) for w in (0.0, 1e-5, 3e-5, 1e-4, 3e-4)]
+    plan += [("measurement", g, {"process_noise": 1e-4}) for g in (0.0, 1e-4, 1e-3, 1e-2, 1e-1)]
     if quick:
-        plan = plan[:2] + plan[4:6]
+        plan = plan[:3] + plan[5:8]
     for noise_type, level, regime in plan:
         kwargs: dict[str, Any] = dict(regime)
         kwargs["process_noise" if noise_type == "process" else "measurement_noise"] = level
         problem = CarParkingProblem(**kwargs)
-        entry = {"problem": "car", "noise_type": noise_type, "level": level, "sigma": sigma, "regime": kwargs}
-        try:
-            t0 = time.perf_counter()
-            result = solve_risk_sensitive(
-                problem, RiskSensitiveSettings(sigma=sigma, form="exact", max_iterations=40, warm_start=False,
-                                               time_limit_sec=120.0),
-                initial_controls=neutral.controls,
-            )  # fmt: skip
-            entry.update(
-                breakdown=False, solve_sec=time.perf_counter() - t0, iterations=result.iterations,
-                converged=result.converged, cost=result.cost,
-                gain_norm_at_viapoints=[float(np.linalg.norm(result.L[k])) for k in quartiles],
-                gain_norm_mean=float(np.mean(np.linalg.norm(result.L, axis=(1, 2)))),
-                clamped_fraction=float(np.mean(~result.free)),
-                controls_within_bounds=within_bounds(problem, result.controls),
-            )  # fmt: skip
-            curves[noise_type].append((level, result))
-        except RiskSensitiveBreakdown as exc:
-            entry.update(breakdown=True, sigma_max=exc.sigma_max, gain_norm_at_viapoints=None)
-        print("car", json.dumps({k: entry.get(k) for k in ("noise_type", "level", "gain_norm_at_viapoints")}),
-              flush=True)  # fmt: skip
-        entries.append(entry)
+        # (a) gains of the risk-sensitive recursion along the fixed risk-neutral nominal: isolates the
+        # effect of the noise on the constrained gains; (b) nominal re-optimized under the noise
+        # (40 iterations from the risk-neutral solution; the bang-bang switching of the clamped set
+        # makes (b) path dependent, so (a) is the one plotted).
+        for nominal in ("fixed risk-neutral nominal", "re-optimized nominal"):
+            entry = {"problem": "car", "noise_type": noise_type, "level": level, "sigma": sigma, "regime": kwargs,
+                     "nominal": nominal}  # fmt: skip
+            try:
+                t0 = time.perf_counter()
+                settings = RiskSensitiveSettings(
+                    sigma=sigma, form="exact", max_iterations=40, warm_start=False, time_limit_sec=120.0
+                )
+                if nominal.startswith("fixed"):
+                    result = risk_sensitive_gains(problem, neutral.states, neutral.controls, settings)
+                else:
+                    result = solve_risk_sensitive(problem, settings, initial_controls=neutral.controls)
+                norms = np.linalg.norm(result.L, axis=(1, 2))
+                entry.update(
+                    breakdown=False, solve_sec=time.perf_counter() - t0, iterations=result.iterations,
+                    converged=result.converged, cost=result.cost,
+                    gain_norm_at_viapoints=[float(norms[k]) for k in quartiles],
+                    gain_norm_mean=float(np.mean(norms)), gain_norm_max=float(np.max(norms)),
+                    clamped_fraction=float(np.mean(~result.free)),
+                    controls_within_bounds=within_bounds(problem, result.controls),
+                )  # fmt: skip
+                if nominal.startswith("fixed"):
+                    curves[noise_type].append((level, result))
+            except RiskSensitiveBreakdown as exc:
+                entry.update(breakdown=True, sigma_max=exc.sigma_max, gain_norm_at_viapoints=None)
+            print("car", json.dumps({k: entry.get(k) for k in ("noise_type", "level", "nominal", "gain_norm_mean")}),
+                  flush=True)  # fmt: skip
+            entries.append(entry)
     return entries, curves
 
 
@@ -271,11 +281,11 @@ def plot_car(curves: dict, path: Path) -> None:
     times = np.arange(neutral.L.shape[0]) * 0.03
     for ax, key in ((axes[1], "process"), (axes[2], "measurement")):
         ax.plot(times, np.linalg.norm(neutral.L, axis=(1, 2)), "k", lw=0.8, label="no noise, σ = 0")
-        for level, sol in curves[key]:
+        for level, sol in curves[key][1:]:
             ax.plot(times, np.linalg.norm(sol.L, axis=(1, 2)), lw=0.8, label=f"{key} = {level:g}")
         ax.set_xlabel("t [s]")
         ax.set_ylabel("||L_k||_F (constrained)")
-        ax.set_title(f"constrained gains vs {key} noise (σ = 1)")
+        ax.set_title(f"constrained gains vs {key} noise (σ = 1, risk-neutral nominal)")
         ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

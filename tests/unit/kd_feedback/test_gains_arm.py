@@ -72,11 +72,12 @@ def test_risk_neutral_solution_passes_through_the_via_points() -> None:
 
 @pytest.mark.parametrize("form", ["first_order", "exact"])
 def test_gains_rise_strictly_with_process_noise_at_the_via_points(form: str) -> None:
-    """Fig. 34 (centre): sigma = 1, process noise omega in 5 levels (the next level, 1e-2, breaks down)."""
+    """Fig. 34 (centre): sigma = 1, process noise omega in 5 levels (first via point: +34 % first order,
+    +41 % exact; omega = 1e-2 breaks down)."""
     levels = [0.0, 5e-4, 1e-3, 1.5e-3, 2e-3]
     norms = np.array([via_gains(1.0, form, process_noise=w) for w in levels])  # (levels, 3 via points)
     assert np.all(np.diff(norms, axis=0) > 0.0), norms
-    assert np.all(norms[-1] > 1.04 * norms[0])  # a visible effect, not round-off
+    assert np.all(norms[-1] > 1.2 * norms[0])  # a visible effect, not round-off
 
 
 def test_sigma_zero_gains_do_not_depend_on_measurement_noise_on_the_arm() -> None:
@@ -92,9 +93,9 @@ def test_measured_measurement_noise_trend_on_the_arm() -> None:
     omega = 1e-3, Sigma_0 = 0. The thesis's "lower gains under measurement noise" is *not*
     reproduced at the via points, for either sign of sigma:
 
-    - risk averse (sigma = 1): the via-point gains rise strictly but weakly with Gamma (less than
-      2 % from Gamma = 0 to 3e-4), and Gamma = 1e-3 breaks down (sigma_max about 0.88).
-    - risk seeking (sigma = -1): no breakdown; the via-point gains also rise, by less than 1 % up to
+    - risk averse (sigma = 1): the via-point gains rise strictly but weakly with Gamma (about 0.1 %
+      from Gamma = 0 to 3e-4), and Gamma = 1e-3 breaks down (sigma_max about 0.88).
+    - risk seeking (sigma = -1): no breakdown; the via-point gains also rise, by about 0.5 % up to
       Gamma = 1e-2.
     - sigma = 0: no effect at all (separation; ``test_sigma_zero_gains_do_not_depend...``).
 
@@ -102,9 +103,8 @@ def test_measured_measurement_noise_trend_on_the_arm() -> None:
     gains only through M-hat = M + sigma r_x^T alpha r_x + sigma r_xh^T beta r_xh. The direct term
     with beta = K D Gamma D^T K^T stays below 1 % of the process term (the Kalman gain shrinks as
     Gamma grows, so beta stays small); the x-x_hat coupling blocks of S make the x rows r_x grow
-    as the estimate degrades, and the process term that they weight moves the gains. The only
-    decrease measured is at the goal step (well under 0.1 %), where S_N has no x_hat block, so it
-    comes from the re-optimized nominal, not from the recursion.
+    as the estimate degrades, and the process term that they weight moves the gains. Gain norms
+    are the peaks of ||L_k|| on the approach to each via point (``gain_norms_at_viapoints``).
     """
     levels = [0.0, 1e-5, 1e-4, 3e-4]
     averse = np.array([via_gains(1.0, process_noise=1e-3, measurement_noise=g) for g in levels])

@@ -29,12 +29,14 @@ covariance :math:`\Sigma_0 = \varsigma_0 I_4`.
 Measured noise trends (Algorithm 2 iterated on this nonlinear problem, nominal re-optimized at
 every level; ``scripts/bench/gains.py``, pinned by ``tests/unit/kd_feedback/test_gains_arm.py``):
 
+(gain norm at a via point = peak of ||L_k||_F on its approach segment, ``gain_norms_at_viapoints``)
+
 - process noise, sigma = 1: the gains at the three via points rise strictly with omega
-  (about +6 % from omega = 0 to 2e-3; omega = 1e-2 breaks down with sigma_max ~ 0.3-0.45), as in
-  Fig. 34 (centre), in both the first-order and the exact form;
+  (first via point +41 % exact, +34 % first order from omega = 0 to 2e-3; omega = 1e-2 breaks
+  down with sigma_max ~ 0.3-0.45), as in Fig. 34 (centre);
 - measurement noise (omega = 1e-3): for sigma = 0 the gains do not change at all (separation);
-  for sigma = 1 they *rise* weakly (< 2 %) until breakdown at Gamma ~ 1e-3; for sigma = -1 they
-  also rise (< 1 % up to Gamma = 1e-2); with omega = 0 and Sigma_0 > 0 they do not move (Sigma
+  for sigma = 1 they *rise* weakly (~0.1 %) until breakdown at Gamma ~ 1e-3; for sigma = -1 they
+  also rise (~0.5 % up to Gamma = 1e-2); with omega = 0 and Sigma_0 > 0 they do not move (Sigma
   decays in a few steps, so beta = K D Gamma D^T K^T vanishes). The thesis's "higher measurement
   noise, lower gains" (Fig. 34 right) is not reproduced at the via points in any regime measured.
   The direct beta term stays below 1 % of the process term sigma r_x^T alpha r_x, which grows
@@ -251,6 +253,11 @@ class TwoLinkArmProblem(OptimalControlProblem):
         )  # fmt: skip
 
     def gain_norms_at_viapoints(self, L: np.ndarray) -> list[float]:
-        """Frobenius norms of the feedback gains L_k (N, 2, 4) at the via-point knots and the last step."""
-        knots = [*self.via_knots, self.horizon - 1]
-        return [float(np.linalg.norm(L[min(k, self.horizon - 1)])) for k in knots]
+        r"""Gain norm at each via point and at the goal: :math:`\max_k \|L_k\|_F` over the approach
+        segment of each target, :math:`k \in [k_{i-1}, k_i)` (the steps whose controls still act
+        before the target is reached; the gains peak a few steps before it and drop right after).
+        ``L``: (N, 2, 4)."""
+        ends = [*self.via_knots, self.horizon]
+        starts = [0, *self.via_knots]
+        norms = np.linalg.norm(L, axis=(1, 2))
+        return [float(np.max(norms[a:b])) for a, b in zip(starts, ends)]
