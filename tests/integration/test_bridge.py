@@ -425,3 +425,33 @@ def test_realtime_mode_is_paced_by_the_wall_clock() -> None:
         heights = [m.pose.pose.position.z for m in samples.base if stamp_sec(m) >= first.sim_time_sec]
         assert heights and all(math.isfinite(z) for z in heights)
         assert 0.5 * robot.standing_configuration()[2] < min(heights) and max(heights) < 1.0
+
+
+def test_base_state_carries_pinocchio_conventions(solo: Any) -> None:
+    """/base_state after a reset: pose = q[0:7] (x, y, z, w), twist = v[0:6] in the BASE frame, exactly."""
+    graph, client, samples = solo
+    robot = load_robot("solo12")
+    q = robot.standing_configuration()
+    q[2] += 1.0
+    q[3:7] = [0.0, 0.0, math.sin(math.pi / 4), math.cos(math.pi / 4)]  # yaw 90 deg: base x = world y
+    v = np.zeros(robot.nv)
+    v[0:6] = [0.3, -0.2, 0.1, 0.05, -0.04, 0.6]
+    received: list[Odometry] = []
+    subscription = client.subscribe("/base_state", Odometry, received.append, depth=1000)
+    client.spin_for(0.5)
+    response = reset(client, q=q.tolist(), v=v.tolist())
+    assert response.success
+    t_new = round(float(response.message.split("stamped t=")[1].split(" s")[0]) * 1000)
+    assert client.spin_until(lambda: any(round(stamp_sec(m) * 1000) == t_new for m in received), 10.0)
+    msg = next(m for m in received if round(stamp_sec(m) * 1000) == t_new)
+    p, o, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+    assert msg.header.frame_id == "world" and msg.child_frame_id == robot.base_frame
+    np.testing.assert_allclose([p.x, p.y, p.z, o.x, o.y, o.z, o.w], q[0:7], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        [tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z],
+        v[0:6],
+        rtol=0,
+        atol=1e-14,
+    )
+    client.node.destroy_subscription(subscription)
+    assert reset(client).success
