@@ -176,12 +176,21 @@ def test_terrain_surfaces_become_geoms() -> None:
         assert model.geom_friction[gid, 0] == surface.friction
         expected = mujoco.mjtGeom.mjGEOM_MESH if surface.name == "triangle" else mujoco.mjtGeom.mjGEOM_BOX
         assert model.geom_type[gid] == expected
-        # the top of the solid is the surface: a ray from above the centroid hits it at the centroid
-        start = surface.centroid + 0.5 * surface.normal
-        geomid = np.array([-1], dtype=np.int32)
-        distance = mujoco.mj_ray(model, data, start, -surface.normal, None, 1, -1, geomid)
-        assert geomid[0] == gid
-        assert distance == pytest.approx(0.5, abs=1e-9)
+        # the top of the solid is the surface polygon: rays from above the centroid and from just inside
+        # every corner hit it after 0.5 m; rays just outside the corners miss it
+        inside = surface.centroid + 0.98 * (surface.vertices - surface.centroid)
+        outside = surface.centroid + 1.05 * (surface.vertices - surface.centroid)
+        for point in [surface.centroid, *inside]:
+            geomid = np.array([-1], dtype=np.int32)
+            distance = mujoco.mj_ray(
+                model, data, point + 0.5 * surface.normal, -surface.normal, None, 1, -1, geomid
+            )
+            assert geomid[0] == gid
+            assert distance == pytest.approx(0.5, abs=1e-9)
+        for point in outside:
+            geomid = np.array([-1], dtype=np.int32)
+            mujoco.mj_ray(model, data, point + 0.5 * surface.normal, -surface.normal, None, 1, -1, geomid)
+            assert geomid[0] != gid
 
 
 def test_bad_timestep_is_rejected() -> None:
