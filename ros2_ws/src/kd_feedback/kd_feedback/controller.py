@@ -18,11 +18,14 @@ At time t the controller
      Σ (p_cop,e − r) × f_e + τ_e] (the centroidal dynamics (3)-(4) of the plan);
    - joint acceleration q̈_ref += δq̈, with δτ = K_q δx, δx = [q_plan ⊖ q; q̇ − q̇_plan]
      (pinocchio.difference(q_plan, q)), converted to accelerations through the
-     joint-space inverse inertia, δq̈ = [M(q)⁻¹ Sᵀ δτ]_joints. Why: Fig. 32 defines K_q
-     as "the torque gain premultiplied by the control transition matrix", i.e. the
-     acceleration the torque correction produces, M⁻¹ Sᵀ; the HID then realizes that
-     acceleration together with the contact constraints instead of adding raw torques
-     that would bypass the hierarchy.
+     joint-space inverse inertia, δq̈ = [M(q)⁻¹ Sᵀ δτ]_joints, made contact consistent
+     (the part of the acceleration the held stance contacts would cancel is removed, see
+     ``_joint_correction``) and bounded per joint. Why: Fig. 32 defines K_q as "the torque
+     gain premultiplied by the control transition matrix", i.e. the acceleration the
+     torque correction produces; the HID then realizes that acceleration together with
+     the contact constraints instead of adding raw torques that would bypass the
+     hierarchy. Without the contact projection, light joints (arms) get corrections of
+     tens of rad/s² from small torques that the stance contacts would absorb anyway.
    Without a gain matrix (empty ``FeedbackGains``) the same references get PD terms:
    l̇ += −m (K_p,r δr) − K_d,l δl, k̇ += −K_d,k δk, and the joint posture task keeps its
    own PD on q_plan, q̇_plan;
@@ -150,6 +153,10 @@ class ControllerSettings:
         jump_position: a base jump larger than this between ticks [m] re-captures balance.
         fallback_decay: per failed tick factor on the last valid torques.
         fallback_damping: joint damping of the safe command [N m s/rad].
+        joint_correction_limit: bound on each joint's K_q acceleration correction δq̈ [rad/s²]
+            (<= 0: unbounded).
+        contact_consistent_correction: map δτ = K_q δx to accelerations through the
+            contact-constrained inverse inertia (True) or the free one, M⁻¹ (False).
     """
 
     dt: float = 0.001
@@ -164,6 +171,8 @@ class ControllerSettings:
     jump_position: float = 0.05
     fallback_decay: float = 0.95
     fallback_damping: float = 0.1
+    joint_correction_limit: float = 50.0
+    contact_consistent_correction: bool = True
 
     def __post_init__(self) -> None:
         if not self.dt > 0.0:
@@ -560,13 +569,6 @@ class Controller:
             hdot_des = hdot_ff + np.concatenate(
                 [-self.mass * s.com_kp * dh[:3] - s.lmom_kd * dh[3:6], -s.amom_kd * dh[6:9]]
             )
-        correction = None
-        if gains is not None and "K_q" in gains.gains:
-            dx = np.concatenate([pin.difference(self.robot.model, sample.q, st.q), st.v - sample.v])
-            dtau = gains.at("K_q", tau_p) @ dx
-            generalized = np.zeros(self.robot.nv)
-            generalized[6:] = dtau
-            correction = np.linalg.solve(st.M, generalized)[6:]
         # Stance and swing sets.
         contacts = []
         stance_wrench = []
@@ -615,10 +617,44 @@ class Controller:
         contacts_tuple = self._reuse_contacts(tuple(contacts))
         R_plan = _rotation(sample.q[3:7])
         self.hid.base_orientation.set_reference(R_plan, R_plan @ sample.v[3:6], R_plan @ a_ff[3:6])
+        correction = None
+        if gains is not None and "K_q" in gains.gains:
+            dx = np.concatenate([pin.difference(self.robot.model, sample.q, st.q), st.v - sample.v])
+            correction = self._joint_correction(gains.at("K_q", tau_p) @ dx, contacts_tuple)
         self.hid.posture.set_reference(sample.q[7:], sample.v[6:], a_ff[6:], correction)
         h_des = np.concatenate([sample.lmom, sample.amom])
         errors = (_norm(dh[:3]), _norm(dh[3:6]), _norm(dh[6:9]))
         return contacts_tuple, tuple(swing), h_des, h.copy(), errors
+
+    def _joint_correction(self, dtau: np.ndarray, contacts: tuple[Contact, ...]) -> np.ndarray:
+        r"""δq̈_joints of a torque correction δτ through the contact-consistent inverse inertia.
+
+        Unconstrained, δq̈ = M⁻¹ Sᵀ δτ. With the stance contacts held (J_c δq̈ = 0, the rank-1
+        task), the acceleration the torque produces is the constrained one
+        δq̈ = (M⁻¹ − M⁻¹J_cᵀ (J_c M⁻¹ J_cᵀ)⁻¹ J_c M⁻¹) Sᵀ δτ (``contact_consistent_correction``);
+        then each joint's value is bounded by ``joint_correction_limit``.
+        """
+        st, s = self.state, self.settings
+        nv = self.robot.nv
+        rows = (
+            [st.jacobian(c.effector)[: c.dimension] for c in contacts]
+            if s.contact_consistent_correction
+            else []
+        )
+        rhs = np.zeros((nv, 1 + sum(r.shape[0] for r in rows)))
+        rhs[6:, 0] = dtau
+        if rows:
+            Jc = np.vstack(rows)
+            rhs[:, 1:] = Jc.T
+        sol = np.linalg.solve(st.M, rhs)
+        dqdd = sol[:, 0]
+        if rows:
+            MinvJt = sol[:, 1:]
+            dqdd = dqdd - MinvJt @ np.linalg.lstsq(Jc @ MinvJt, Jc @ dqdd, rcond=1e-10)[0]
+        correction = dqdd[6:].copy()
+        if s.joint_correction_limit > 0.0:  # a bad K_q cannot run away
+            np.clip(correction, -s.joint_correction_limit, s.joint_correction_limit, out=correction)
+        return correction
 
     def _reuse_contacts(self, contacts: tuple[Contact, ...]) -> tuple[Contact, ...]:
         """The previous tuple when equal by value (the HID then skips rebuilding the cone rows)."""
