@@ -230,3 +230,29 @@ def test_settings_are_validated():
         ControllerSettings(dt=0.0)
     with pytest.raises(KdError, match="fallback_decay"):
         ControllerSettings(fallback_decay=2.0)
+
+
+def test_joint_correction_is_the_contact_consistent_acceleration():
+    """δq̈ of K_q δτ equals the KKT solution of M q̈ = Sᵀδτ + J_cᵀλ, J_c q̈ = 0 (tol 1e-8)."""
+    from kd_feedback.hid import Contact
+
+    robot = load_robot("solo12")
+    controller = Controller(robot, ControllerSettings(joint_correction_limit=0.0))
+    q = robot.standing_configuration()
+    controller.state.update(q, np.zeros(robot.nv))
+    contacts = tuple(Contact(e.name, e.contact) for e in robot.end_effectors)
+    rng = np.random.default_rng(8)
+    dtau = rng.normal(0.0, 0.1, robot.num_joints)
+    correction = controller._joint_correction(dtau, contacts)
+    M = controller.state.M
+    J = np.vstack([controller.state.jacobian(c.effector)[:3] for c in contacts])
+    K = np.block([[M, J.T], [J, np.zeros((12, 12))]])
+    rhs = np.concatenate([np.concatenate([np.zeros(6), dtau]), np.zeros(12)])
+    reference = np.linalg.lstsq(K, rhs, rcond=None)[0][: robot.nv]
+    np.testing.assert_allclose(correction, reference[6:], atol=1e-8)
+    free = controller._joint_correction(dtau, ())
+    generalized = np.concatenate([np.zeros(6), dtau])
+    np.testing.assert_allclose(free, np.linalg.solve(M, generalized)[6:], atol=1e-10)
+    bounded = Controller(robot, ControllerSettings(joint_correction_limit=0.5))
+    bounded.state.update(q, np.zeros(robot.nv))
+    assert np.all(np.abs(bounded._joint_correction(100.0 * dtau, ())) <= 0.5)
