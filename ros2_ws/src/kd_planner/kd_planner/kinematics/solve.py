@@ -193,12 +193,22 @@ def _forward(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray, np.n
     return pos, rot
 
 
+def _first_violation(err: np.ndarray, tolerance: float) -> tuple[int, int]:
+    """(knot, effector) of the first knot whose stance error exceeds ``tolerance``, worst effector there.
+
+    Later knots inherit the error (the body is dragged toward the unreachable
+    target, so other effectors slip too); the first violation names the cause.
+    """
+    k = int(np.argmax(np.max(err, axis=1) > tolerance))
+    return k, int(np.argmax(err[k]))
+
+
 def _check_reachability(problem: KinematicProblem, positions: np.ndarray, tolerance: float) -> None:
     modes = problem.references.modes
     err = np.linalg.norm(positions - problem.references.positions, axis=2)
     err = np.where(modes == STANCE, err, 0.0)
     if np.max(err, initial=0.0) > tolerance:
-        k, e = np.unravel_index(int(np.argmax(err)), err.shape)
+        k, e = _first_violation(err, tolerance)
         name = problem.references.effectors[e]
         target = problem.references.positions[k, e]
         raise InfeasibleProblem(
@@ -284,7 +294,7 @@ def check_reachability(result: KinematicsResult, times: np.ndarray, tolerance: f
     err = np.linalg.norm(result.effector_positions - result.reference_positions, axis=2)
     err = np.where(result.modes == STANCE, err, 0.0)
     if np.max(err, initial=0.0) > tolerance:
-        k, e = np.unravel_index(int(np.argmax(err)), err.shape)
+        k, e = _first_violation(err, tolerance)
         target = result.reference_positions[k, e]
         raise InfeasibleProblem(
             f"effector {result.effectors[e]!r} cannot reach its contact target "
