@@ -12,9 +12,12 @@ then sets q^k_t = q^{k-1}_t (+) alpha dq_t with a backtracking alpha in {1, 1/2,
 on the true (nonlinear) cost; lambda is raised when no alpha decreases the cost.
 Each residual touches at most three consecutive knots (accelerations), so the
 Hessian J^T J is block-banded with bandwidth 2 knots: it is assembled sparse
-(scipy CSC) and solved by a sparse interior-point method (Clarabel, see
-``solve_sparse_qp``), whose cost grows linearly in N. Iterations stop when the relative cost decrease falls below
-``horizon_tolerance`` (the sequential convex method of Sec. 4.2.2).
+(scipy CSC) and solved by a banded Cholesky factorization inside a primal
+active-set loop on the bound rows (exact when it settles; cost linear in N),
+falling back to a sparse interior-point method (Clarabel) when general rows
+(joint-speed limits) are active, see ``solve_sparse_qp``. Iterations stop when
+the relative cost decrease falls below ``horizon_tolerance`` (the sequential
+convex method of Sec. 4.2.2).
 """
 
 from __future__ import annotations
@@ -185,8 +188,10 @@ def _box_active_set(
 def solve_sparse_qp(
     H: sp.csc_matrix, g: np.ndarray, C: sp.csc_matrix, lower: np.ndarray, upper: np.ndarray
 ) -> tuple[np.ndarray, bool]:
-    """min 1/2 x^T H x + g^T x s.t. lower <= C x <= upper, by Clarabel's sparse interior point.
+    """min 1/2 x^T H x + g^T x s.t. lower <= C x <= upper.
 
+    First the banded active-set solve (``_box_active_set``); if it does not
+    settle or a general row is violated, Clarabel's sparse interior point.
     Why not proxsuite here: on the banded (18) QPs of Talos (2280 variables,
     265k Hessian non-zeros) proxsuite 0.8's sparse backend did not finish in
     minutes in our trials, while Clarabel (interior point, as the thesis used
