@@ -34,7 +34,7 @@ dynamics:
   max_effector_com_distance: {left_sole: 0.9, right_sole: 0.9}
   max_normal_force: 2.0
   weights: {com_height: 10.0}
-  max_iterations: 30
+  max_iterations: 50
   tolerance: 1.0e-4
 kinematics: {}
 kinodynamic: {}
