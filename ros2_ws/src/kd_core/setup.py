@@ -1,19 +1,12 @@
-from pathlib import Path
-
 from setuptools import find_packages, setup
 
 package_name = "kd_core"
-data = [
-    str(p.relative_to(Path(__file__).parent))
-    for p in Path(__file__).parent.joinpath(package_name).rglob("*")
-    if p.suffix in {".yaml", ".xml"}
-]
 
 setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={"": ["**/*.yaml", "**/*.xml"]},
+    package_data={"": ["**/*.yaml"]},
     include_package_data=True,
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
@@ -23,5 +16,5 @@ setup(
     zip_safe=True,
     description="Shared data model of the kd stack: robots, terrain, plans, message conversion",
     license="BSD-3-Clause",
-    entry_points={},
+    entry_points={"console_scripts": []},
 )
