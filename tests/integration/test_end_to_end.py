@@ -6,6 +6,7 @@ Everything is driven through services and topics only, as a user would.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ import pytest
 pytest.importorskip("kd_msgs.msg")
 
 from kdtools.jobs import DEFAULT_GRAPH, execute_and_wait, record_topics
-from kdtools.launcher import Graph, load_graph_file
+from kdtools.launcher import ROOT, Graph, load_graph_file
 from kdtools.recorder import Recorder
 from kdtools.report import measured_run, tracking_summary
 from kdtools.ros_helpers import Client
@@ -38,7 +39,8 @@ def graph_for(robot: str) -> Graph:
     specs = load_graph_file(DEFAULT_GRAPH)
     for spec in specs:
         spec.parameters["robot"] = robot
-    return Graph(specs, timeout_sec=120.0)
+    # logs of this test's graph in a folder of its own (other runs may write out/logs meanwhile)
+    return Graph(specs, timeout_sec=120.0, log_dir=ROOT / "out" / "logs" / f"e2e_{robot}_{os.getpid()}")
 
 
 @pytest.fixture(scope="module")
