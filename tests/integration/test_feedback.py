@@ -199,7 +199,11 @@ def test_execute_requests_over_ros():
         watch.wait_sim(plan.duration + 0.3, 600.0)
         assert client.spin_until(lambda: watch.feedback.mode == "balance", 60.0)
         executing = [s for s in watch.feedback_all if s.mode == "execute"]
-        assert executing and max(s.com_error_m for s in executing) < 0.01
+        trace = [
+            (round(s.plan_time_sec, 3), round(s.com_error_m, 4), round(s.lmom_error, 3), s.saturations)
+            for s in executing
+        ]
+        assert executing and max(s.com_error_m for s in executing) < 0.01, trace
         assert watch.feedback.qp_failures == 0
         stop = client.call("/feedback/stop", Trigger, Trigger.Request(), 10.0)
         assert stop.success
