@@ -309,12 +309,12 @@ def solve_risk_sensitive(
         if accepted is None:
             lam = max(settings.regularization_min, lam * settings.regularization_factor)
             if lam > settings.regularization_max:
-                status = "line search failed at maximal regularization"
+                status = "no further decrease (line search failed up to the maximal regularization)"
                 break
             try:
                 model, estimator, bp = _evaluate(problem, states, controls, settings, lam)
             except _CANDIDATE_FAILURES:
-                status = "regularized backward pass failed"
+                status = "no further decrease (the regularized backward pass broke down)"
                 break
             continue
         old_merit = merit
@@ -327,12 +327,23 @@ def solve_risk_sensitive(
         if decrease < settings.tolerance * (1.0 + abs(merit)):
             converged, status = True, "converged (merit decrease below tolerance)"
             break
-    # Final gains at the final nominal with the final regularization.
-    if lam != settings.regularization_init or not converged:
+    # Final gains: those of the local LQ problem at the final nominal, with the smallest
+    # regularization that keeps H + lambda I positive definite. The lambda of the line-search loop
+    # is a step-size device; after a run of rejected steps it can be huge, and gains computed with
+    # it would be (H + lambda I)^-1 G ~ 0, not the feedback law of the problem.
+    lam = settings.regularization_init
+    while True:
         try:
             model, estimator, bp = _evaluate(problem, states, controls, settings, lam)
-        except _CANDIDATE_FAILURES:
-            pass
+            break
+        except NotPositiveDefinite:
+            lam = max(settings.regularization_min, lam * settings.regularization_factor)
+            if lam > settings.regularization_max:
+                raise SolverFailed(
+                    f"H + lambda I indefinite at the final nominal up to lambda={settings.regularization_max:g}"
+                ) from None
+        except BreakdownDetected as exc:
+            raise _breakdown_error(problem, states, controls, settings, lam, exc.knot) from None
     return RiskSensitiveResult(
         states=states, controls=controls, L=bp.L, l=bp.l, K=estimator.K, Sigma=estimator.Sigma, S=bp.S,
         free=bp.free, cost=problem.total_cost(states, controls), merit=merit, iterations=iterations,
