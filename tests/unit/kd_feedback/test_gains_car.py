@@ -55,6 +55,8 @@ def test_solver_reduces_the_cost_and_keeps_the_nominal_within_bounds(solved) -> 
     assert np.all(result.controls <= problem.control_upper + 1e-12)
     assert np.all(np.diff(result.merit_history) < 0.0)
     assert np.all(np.isfinite(result.L))
+    # The returned gains are those of the local problem, not of the line-search regularization.
+    assert result.regularization == 0.0
 
 
 def test_gains_are_restricted_to_the_free_controls(solved) -> None:
