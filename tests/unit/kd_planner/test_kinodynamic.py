@@ -172,7 +172,8 @@ KNOWN_INFEASIBLE = {
     "talos/stairs_handrail": "the hands stay on the rails 0.35 m behind the CoM at the top of the stairs: "
     "out of arm reach (InfeasibleProblem, right/left hand at knot ~89)",
     "talos/stairs_tilted": "time-optimized dynamics asks for |k|/m up to 0.62 m^2/s on the rolled tread; the "
-    "alternation reduces the mismatch monotonically (0.62, 0.17, 0.12, ...) but ends at ~0.067 > 0.05 after 6 passes",
+    "alternation reduces the mismatch (0.62, 0.17, 0.12, ...) but not reliably below 0.05 in 6 passes (some runs "
+    "converge, others end at 0.067-0.08; the dynamics' time limits make the passes load dependent)",
     "talos/stairs_tilted_low_friction": "the same with mu = 0.25: the whole body cannot generate the planned "
     "angular momentum and the alternation does not converge in 6 passes",
 }
