@@ -20,6 +20,7 @@ from kd_planner.kinematics import (
     solve_kinematics,
 )
 from kd_planner.kinematics.consensus import effector_clearance
+from kd_planner.kinematics.solve import check_reachability
 from kd_planner.kinematics.swing import STANCE, SWING
 from kd_planner.kinematics.tasks import integrate
 
@@ -167,6 +168,13 @@ def test_unreachable_contact_raises_infeasible_naming_effector_and_knot() -> Non
     centroidal.effector_positions[9:, e] += [0.6, 0.0, 0.0]  # 60 cm step: far beyond the leg
     with pytest.raises(InfeasibleProblem, match=r"'HR_FOOT'.*knot \d+"):
         solve_kinematics(robot, centroidal, plan, q0)
+    # The kino-dynamic loop defers the check to its final pass; the message names the first
+    # violating knot and the worst effector (the swing toward the far target drags the body).
+    result = solve_kinematics(robot, centroidal, plan, q0, check_reach=False)
+    with pytest.raises(
+        InfeasibleProblem, match=r"effector '\w+_FOOT' .* at knot \d+ .*; worst: '\w+_FOOT' at knot \d+"
+    ):
+        check_reachability(result, result.times, 0.02)
 
 
 def test_inconsistent_inputs_raise_invalid_motion() -> None:

@@ -295,11 +295,13 @@ def check_reachability(result: KinematicsResult, times: np.ndarray, tolerance: f
     err = np.where(result.modes == STANCE, err, 0.0)
     if np.max(err, initial=0.0) > tolerance:
         k, e = _first_violation(err, tolerance)
+        kw = np.unravel_index(int(np.argmax(err)), err.shape)
         target = result.reference_positions[k, e]
         raise InfeasibleProblem(
             f"effector {result.effectors[e]!r} cannot reach its contact target "
             f"{np.round(target, 4).tolist()} at knot {k} (t={times[k]:.3f} s): the closest whole-body "
-            f"solution is {err[k, e]:.4f} m away (tolerance reach_tolerance_m={tolerance} m)",
+            f"solution is {err[k, e]:.4f} m away (tolerance reach_tolerance_m={tolerance} m); worst: "
+            f"{result.effectors[kw[1]]!r} at knot {kw[0]}, {err[kw]:.4f} m",
             status="unreachable",
         )
 
