@@ -172,7 +172,7 @@ def test_unreachable_contact_raises_infeasible_naming_effector_and_knot() -> Non
     # violating knot and the worst effector (the swing toward the far target drags the body).
     result = solve_kinematics(robot, centroidal, plan, q0, check_reach=False)
     with pytest.raises(
-        InfeasibleProblem, match=r"effector '\w+_FOOT' .* at knot \d+ .*; worst: '\w+_FOOT' at knot \d+"
+        InfeasibleProblem, match=r"effector 'HR_FOOT' .* at knot 9 .*; worst: '\w+_FOOT' at knot \d+"
     ):
         check_reachability(result, result.times, 0.02)
 

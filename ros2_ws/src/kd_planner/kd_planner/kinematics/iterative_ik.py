@@ -84,7 +84,6 @@ def solve_iterative_ik(
         q[t] = project_to_limits(problem, q[t])
         vlim = problem.velocity_limit(t) if s.enforce_velocity_limits else None
         previous_cost = np.inf
-        best = q[t].copy()
         for k in range(s.ik_max_iterations):
             v_t = problem.velocity(q[t - 1], q[t], t)
             kin = problem.evaluator.evaluate(q[t], v_t)
@@ -99,13 +98,12 @@ def solve_iterative_ik(
                     continue
                 H += J.T @ J
                 g += J.T @ b.residual
+            # Stop when the cost no longer decreases. The last step is kept even if it went
+            # slightly uphill: undoing it measurably hurt the following knots (Talos stairs_up).
             if previous_cost - cost < 1e-10 * max(cost, 1e-12) and k > 0:
-                if cost > previous_cost:  # the last Gauss-Newton step went uphill: undo it
-                    q[t] = best
                 iterations[t] = k
                 break
             previous_cost = cost
-            best = q[t].copy()
             lower, upper = problem.joint_bounds(q, t)
             if vlim is not None:
                 dj = q[t, 7:] - q[t - 1, 7:]

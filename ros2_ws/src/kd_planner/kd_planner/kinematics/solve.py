@@ -193,12 +193,23 @@ def _forward(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray, np.n
     return pos, rot
 
 
-def _first_violation(err: np.ndarray, tolerance: float) -> tuple[int, int]:
-    """(knot, effector) of the first knot whose stance error exceeds ``tolerance``, worst effector there.
+def _first_violation(err: np.ndarray, modes: np.ndarray, tolerance: float) -> tuple[int, int]:
+    """(knot, effector) that names an unreachable stance target.
 
-    Later knots inherit the error (the body is dragged toward the unreachable
-    target, so other effectors slip too); the first violation names the cause.
+    An unreachable target shows its error from the touch-down knot of its stance
+    segment on, while the effectors dragged along with the body drift mid-stance;
+    so the earliest touch-down knot whose error exceeds ``tolerance`` is named,
+    else the first knot that does (its worst effector).
     """
+    stance = modes == STANCE
+    touchdown = stance.copy()
+    touchdown[1:] &= ~stance[:-1]
+    bad = err > tolerance
+    candidates = np.argwhere(bad & touchdown)
+    if candidates.size:
+        k = int(candidates[:, 0].min())
+        row = np.where(touchdown[k], err[k], 0.0)
+        return k, int(np.argmax(row))
     k = int(np.argmax(np.max(err, axis=1) > tolerance))
     return k, int(np.argmax(err[k]))
 
@@ -208,7 +219,7 @@ def _check_reachability(problem: KinematicProblem, positions: np.ndarray, tolera
     err = np.linalg.norm(positions - problem.references.positions, axis=2)
     err = np.where(modes == STANCE, err, 0.0)
     if np.max(err, initial=0.0) > tolerance:
-        k, e = _first_violation(err, tolerance)
+        k, e = _first_violation(err, modes, tolerance)
         name = problem.references.effectors[e]
         target = problem.references.positions[k, e]
         raise InfeasibleProblem(
@@ -294,7 +305,7 @@ def check_reachability(result: KinematicsResult, times: np.ndarray, tolerance: f
     err = np.linalg.norm(result.effector_positions - result.reference_positions, axis=2)
     err = np.where(result.modes == STANCE, err, 0.0)
     if np.max(err, initial=0.0) > tolerance:
-        k, e = _first_violation(err, tolerance)
+        k, e = _first_violation(err, result.modes, tolerance)
         kw = np.unravel_index(int(np.argmax(err)), err.shape)
         target = result.reference_positions[k, e]
         raise InfeasibleProblem(

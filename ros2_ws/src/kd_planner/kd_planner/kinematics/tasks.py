@@ -64,7 +64,11 @@ class KinematicsEvaluator:
     def evaluate(
         self, q: np.ndarray, v: np.ndarray | None = None, derivatives: bool = True
     ) -> KnotKinematics:
-        """Kinematics at q; ``dh_dq`` at velocity v (zeros if v is None or not ``derivatives``)."""
+        """Kinematics at q; with ``derivatives`` also dh/dq at velocity v and the frame Jacobians.
+
+        Without ``derivatives`` (cost evaluations, forward kinematics) ``dh_dq``,
+        ``J_pos`` and ``J_rot`` are zero; ``J_com`` and ``A`` are always exact.
+        """
         model, data = self.model, self.data
         nv = model.nv
         v = np.zeros(nv) if v is None else v
@@ -74,8 +78,11 @@ class KinematicsEvaluator:
             dh_dq = np.zeros((6, nv))
         A = np.array(pin.ccrba(model, data, q, v))
         com = np.array(data.com[0])
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
+        if derivatives:
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+        else:
+            pin.framesForwardKinematics(model, data, q)
         e_count = len(self.frame_ids)
         positions = np.zeros((e_count, 3))
         rotations = np.zeros((e_count, 3, 3))
@@ -85,8 +92,9 @@ class KinematicsEvaluator:
             placement = data.oMf[fid]
             positions[i] = placement.translation
             rotations[i] = placement.rotation
-            J_pos[i] = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-            J_rot[i] = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[3:]
+            if derivatives:
+                J_pos[i] = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+                J_rot[i] = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[3:]
         return KnotKinematics(
             q=q.copy(),
             com=com,
