@@ -285,7 +285,7 @@ def plot_car(curves: dict, path: Path) -> None:
             ax.plot(times, np.linalg.norm(sol.L, axis=(1, 2)), lw=0.8, label=f"{key} = {level:g}")
         ax.set_xlabel("t [s]")
         ax.set_ylabel("||L_k||_F (constrained)")
-        ax.set_title(f"constrained gains vs {key} noise (σ = 1, risk-neutral nominal)")
+        ax.set_title(f"{key} noise, σ = 1 (risk-neutral nominal)", fontsize=10)
         ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
