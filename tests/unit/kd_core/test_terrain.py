@@ -64,6 +64,12 @@ def test_non_coplanar() -> None:
         Surface("bad", vertices)
 
 
+def test_repeated_vertex() -> None:
+    vertices = np.vstack([SQUARE[:2], SQUARE[1:]])
+    with pytest.raises(InvalidSurface, match="coincide"):
+        Surface("bad", vertices)
+
+
 def test_non_convex() -> None:
     dart = np.array([[0.0, 0.0, 0.0], [1.0, 0.5, 0.0], [2.0, 0.0, 0.0], [1.0, 2.0, 0.0]])
     with pytest.raises(InvalidSurface, match="convex"):

@@ -76,6 +76,12 @@ class Surface:
                 f"(normal {np.round(normal, 3).tolist()} points down)"
             )
         edges = np.roll(vertices, -1, axis=0) - vertices
+        lengths = np.linalg.norm(edges, axis=1)
+        if np.min(lengths) < 1e-9:
+            i = int(np.argmin(lengths))
+            raise InvalidSurface(
+                f"surface {self.name!r}: vertices {i} and {(i + 1) % n} coincide; give each corner once"
+            )
         inward = np.cross(normal, edges)  # points to the interior for a CCW convex polygon
         inward /= np.linalg.norm(inward, axis=1, keepdims=True)
         for i in range(n):
