@@ -21,5 +21,8 @@ case ":${PYTHONPATH:-}:" in *":$_KD_ROOT/scripts:"*) ;; *) export PYTHONPATH="$_
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export MUJOCO_GL="${MUJOCO_GL:-osmesa}"
+# Small matrices everywhere (QPs, Riccati, pinocchio): BLAS threads only add contention on 2 cores.
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
+export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 export PYOPENGL_PLATFORM="${PYOPENGL_PLATFORM:-osmesa}"
 unset _KD_ROOT _p
