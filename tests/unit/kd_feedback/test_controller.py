@@ -22,7 +22,7 @@ from kd_feedback.controller import (
 from kd_feedback.hid import HidSolution
 
 sys.path.insert(0, str(Path(__file__).parent))
-from test_controller_plans import sway_plan, swing_plan
+from test_controller_plans import sway_plan, swing_plan, trot_plan
 
 simulator_module = pytest.importorskip("kd_mujoco_bridge.simulator")
 Simulator = simulator_module.Simulator
@@ -256,3 +256,49 @@ def test_joint_correction_is_the_contact_consistent_acceleration():
     bounded = Controller(robot, ControllerSettings(joint_correction_limit=0.5))
     bounded.state.update(q, np.zeros(robot.nv))
     assert np.all(np.abs(bounded._joint_correction(100.0 * dtau, ())) <= 0.5)
+
+
+class _NoContactFlags(SimulatorInterface):
+    """The simulator without contact sensing: the controller must estimate touch-downs from heights."""
+
+    def read_state(self) -> MeasuredState:
+        return super().read_state()._replace(contacts=None)
+
+
+@pytest.mark.parametrize("flags", [True, False])
+def test_stop_mid_trot_swing_lands_the_airborne_feet_and_balances(flags):
+    """stop() with FR+HL at the top of their swing: both land, then the robot balances on four feet."""
+    robot = load_robot("solo12")
+    plan = trot_plan(robot)
+    sim = Simulator(robot)
+    sim.reset(plan.q[0], plan.v[0])
+    interface = SimulatorInterface(sim, robot) if flags else _NoContactFlags(sim, robot)
+    controller = Controller(robot)
+    controller.execute(plan)
+    z_nominal = plan.q[0][2]
+    stop_time = 0.675 * plan.duration  # middle of the FR+HL swing
+    log = {"stop": None, "landed": None, "min_z": np.inf, "apex": None}
+
+    def on_tick(state, report):
+        if log["stop"] is None and report.mode == "execute" and report.plan_time_sec >= stop_time:
+            log["apex"] = {n: p[2] for n, p in sim.effector_positions().items()}
+            controller.stop()
+            log["stop"] = report.t
+        if log["stop"] is not None:
+            log["min_z"] = min(log["min_z"], sim.state()[0][2])
+            touching = {n for n, w in sim.contact_wrenches().items() if np.linalg.norm(w.force) > 1e-3}
+            if log["landed"] is None and len(touching) == 4:
+                log["landed"] = report.t - log["stop"]
+
+    reports = run_closed_loop(controller, interface, stop_time + 1.2, on_tick)
+    assert log["apex"]["FR_FOOT"] > 0.03 and log["apex"]["HL_FOOT"] > 0.03  # really stopped mid-swing
+    assert log["landed"] is not None and log["landed"] < 0.5
+    assert controller.failures == 0
+    assert reports[-1].mode == "balance" and len(reports[-1].stance) == 4
+    q, v = sim.state()
+    assert log["min_z"] > 0.9 * z_nominal
+    assert abs(q[2] - z_nominal) < 0.01  # back up at the nominal height
+    assert reports[-1].com_error_m < 0.01
+    assert np.linalg.norm(v[:6]) < 0.05
+    feet = sim.effector_positions()
+    assert all(abs(p[2] - robot.effector(n).radius) < 0.01 for n, p in feet.items())  # on the ground

@@ -145,3 +145,24 @@ def swing_plan(robot, swing_foot="HR_FOOT", height=0.03, duration=2.4, knots=121
         return np.array([0.0, 0.0, height * np.sin(np.pi * u)]), False
 
     return build_plan(robot, base, foot, duration, knots)
+
+
+def trot_plan(robot, height=0.04, duration=1.0, knots=101):
+    """Trot in place: FL+HR swing on s in (0.2, 0.45), FR+HL on (0.55, 0.8), all feet down otherwise.
+
+    The standing CoM lies on both diagonals, so each diagonal support is balanced.
+    """
+    pairs = ({"FL_FOOT", "HR_FOOT"}, {"FR_FOOT", "HL_FOOT"})
+    windows = ((0.2, 0.45), (0.55, 0.8))
+
+    def base(s):
+        return np.zeros(3)
+
+    def foot(name, s):
+        for pair, (a, b) in zip(pairs, windows):
+            if name in pair and a < s < b:
+                u = (s - a) / (b - a)
+                return np.array([0.0, 0.0, height * np.sin(np.pi * u) ** 2]), False
+        return np.zeros(3), True
+
+    return build_plan(robot, base, foot, duration, knots)

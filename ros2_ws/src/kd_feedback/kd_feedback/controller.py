@@ -40,7 +40,26 @@ Balance mode holds the stance and CoM captured when it is entered (at start, at 
 end of a plan, on ``stop``, or after a jump of the measured state, e.g. a simulator
 reset): the same HID with references CoM = captured CoM, momenta = 0, posture =
 captured joints, base orientation = captured, force reference m g shared by the
-stance feet. A QP failure never raises: the command falls back to the last valid
+stance feet. Feet that are airborne at the capture (``stop`` in the middle of a trot
+swing, a plan ending with a foot in the air, a flight phase) are not left hanging:
+holding them in the air would leave a quadruped on a line support (two diagonal feet)
+and a biped on one foot. Each one gets a landing phase: a swing reference straight
+down from where it was captured to the terrain below it (the highest surface of the
+last plan's terrain under the foot, else the height of the lowest stance foot),
+z(t) = z₀ + σ(t/T) (z_g − z₀) with the minimum-jerk σ of the planner's swings and
+T = max(``landing_min_sec``, 1.875 |z_g − z₀| / ``landing_speed``) (1.875 is the peak
+of σ', so the descent never exceeds ``landing_speed``), aiming
+``landing_penetration`` below the surface so that the foot does press on it (and, when
+it has not touched by then, reaching on down at half that speed by at most
+``landing_reach``); flat
+soles are levelled to the surface (current yaw kept). A landing foot joins the stance
+when it touches (contact flag of the state, or its contact point within
+``landing_contact_tolerance`` of the ground when the state has no flags), through the
+same normal-force ramp as a planned touch-down (``touchdown_blend_sec``); the force
+reference is then re-shared over all stance feet, and the posture reference follows
+the measured joints until the CoM is back at its captured reference (then it is
+re-captured): the landed leg is not pulled back to its mid-swing joints, and the body,
+which sinks a little while it stands on the line support, is not held low. A QP failure never raises: the command falls back to the last valid
 torques, decaying geometrically, plus joint damping, clipped to the limits, and is
 counted.
 
@@ -61,6 +80,7 @@ import pinocchio as pin
 from kd_core.errors import InvalidPlan, KdError
 from kd_core.plan import FeedbackGains, MotionPlan, PlanSample, slerp
 from kd_core.robots import RobotModel
+from kd_core.terrain import Terrain
 from kd_feedback.hid import Contact, DynamicsState, HidSettings, HidSolution, HierarchicalInverseDynamics
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -157,6 +177,16 @@ class ControllerSettings:
             (<= 0: unbounded).
         contact_consistent_correction: map δτ = K_q δx to accelerations through the
             contact-constrained inverse inertia (True) or the free one, M⁻¹ (False).
+        landing_speed: peak descent speed of a landing foot in balance [m/s].
+        landing_min_sec: shortest landing descent [s].
+        landing_penetration: the landing target lies this far below the surface [m].
+        landing_contact_tolerance: without contact flags, a landing foot whose contact
+            point is within this height of its ground is in contact [m].
+        landing_reach: a foot that has not touched at the end of its descent keeps
+            reaching down at landing_speed / 2, at most this much deeper [m] (the ground
+            may be lower than the terrain model says, or the body sank meanwhile).
+        settle_max_sec: after a landing touch-down, longest time the balance posture
+            reference follows the measured joints while the CoM returns [s].
     """
 
     dt: float = 0.001
@@ -173,11 +203,23 @@ class ControllerSettings:
     fallback_damping: float = 0.1
     joint_correction_limit: float = 50.0
     contact_consistent_correction: bool = True
+    landing_speed: float = 0.6
+    landing_min_sec: float = 0.06
+    landing_penetration: float = 0.015
+    landing_contact_tolerance: float = 0.003
+    landing_reach: float = 0.05
+    settle_max_sec: float = 1.0
 
     def __post_init__(self) -> None:
         if not self.dt > 0.0:
             raise KdError(f"ControllerSettings.dt={self.dt} must be > 0")
-        for name in ("touchdown_blend_sec", "com_kp", "lmom_kd", "amom_kd", "fallback_damping"):
+        for name in ("landing_speed", "landing_min_sec"):
+            if not getattr(self, name) > 0.0:
+                raise KdError(f"ControllerSettings.{name}={getattr(self, name)} must be > 0")
+        for name in (
+            "touchdown_blend_sec", "com_kp", "lmom_kd", "amom_kd", "fallback_damping",
+            "landing_penetration", "landing_contact_tolerance", "landing_reach", "settle_max_sec",
+        ):  # fmt: skip
             if getattr(self, name) < 0.0:
                 raise KdError(f"ControllerSettings.{name}={getattr(self, name)} must be >= 0")
         if not 0.0 <= self.fallback_decay <= 1.0:
@@ -387,6 +429,7 @@ class Controller:
         fc = self.settings.lowpass_cutoff_hz
         self._alpha = 1.0 if fc <= 0.0 else self.settings.dt / (self.settings.dt + 1.0 / (2.0 * math.pi * fc))
         self._feet = [e for e in robot.end_effectors if e.role == "foot"]
+        self._terrain: Terrain | None = None  # of the last plan: where airborne feet land
 
     # -- commands ------------------------------------------------------------------------------
 
@@ -466,6 +509,7 @@ class Controller:
             self._pending = None
             self.plan, self.gains = plan, gains
             self._plan_data = _PlanData(plan, self.robot, self.settings.friction)
+            self._terrain = plan.terrain
             self._t_start = t + delay
             self._filter = {}
             self._stance_since = {}
@@ -691,35 +735,183 @@ class Controller:
     def _capture_balance(self, measured: MeasuredState) -> dict:
         st = self.state
         stance = self._estimate_contacts(measured)
-        contacts = []
-        for name in stance:
-            effector = self.robot.effector(name)
-            rotation = st.placement(name).rotation.copy() if effector.contact == "flat" else np.eye(3)
-            contacts.append(
-                Contact(name, effector.contact, rotation, self.settings.friction, effector.half_size)
+        contacts = [self._balance_contact(name, 1.0) for name in stance]
+        stance_z = [self._contact_point_height(name) for name in stance]
+        landing = {}
+        for effector in self._feet:
+            if effector.name in stance:
+                continue
+            placement = st.placement(effector.name)
+            landing[effector.name] = self._landing_plan(
+                effector.name, placement, min(stance_z) if stance_z else None, float(measured.t)
             )
+        stance_contacts = tuple(contacts)
+        balance: dict = {
+            "contacts": stance_contacts,
+            "com": st.com.copy(),
+            "q": st.q[7:].copy(),
+            "rotation": _rotation(st.q[3:7]),
+            "landing": landing,
+            "since": {},
+        }
+        balance["wrench"] = self._balance_wrench(stance_contacts)
+        return balance
+
+    def _balance_contact(self, name: str, blend: float) -> Contact:
+        """Stance contact of ``name`` in balance; ``blend`` in (0, 1] scales the normal-force bound."""
+        effector = self.robot.effector(name)
+        rotation = self.state.placement(name).rotation.copy() if effector.contact == "flat" else np.eye(3)
+        kwargs = {} if blend >= 1.0 else {"max_normal_force": max(blend, 0.05) * 3.0 * self.mass * 9.81}
+        return Contact(name, effector.contact, rotation, self.settings.friction, effector.half_size, **kwargs)
+
+    def _balance_wrench(self, contacts: tuple[Contact, ...]) -> np.ndarray:
+        """Force reference m g shared equally by ``contacts`` along their normals."""
         wrench = []
         share = self.mass * 9.81 / max(len(contacts), 1)
         for c in contacts:
             w = np.zeros(c.dimension)
             w[:3] = share * c.rotation[:, 2]
             wrench.append(w)
-        return {
-            "contacts": tuple(contacts),
-            "com": st.com.copy(),
-            "q": st.q[7:].copy(),
-            "rotation": _rotation(st.q[3:7]),
-            "wrench": np.concatenate(wrench) if wrench else np.zeros(0),
-        }
+        return np.concatenate(wrench) if wrench else np.zeros(0)
+
+    def _contact_point_height(self, name: str) -> float:
+        """z of the lowest point of effector ``name`` (sphere bottom, or sole plane) [m]."""
+        effector = self.robot.effector(name)
+        z = float(self.state.placement(name).translation[2])
+        return z - effector.radius if effector.contact == "point" else z
+
+    def _ground_below(self, x: float, y: float, z: float, fallback: float | None) -> tuple[float, np.ndarray]:
+        """Height and normal of the ground under (x, y) for a contact point at height z.
+
+        The highest surface of the last plan's terrain that contains the vertical
+        projection and is not above z + 0.02 m (a foot lands on what is below it);
+        else ``fallback`` (the lowest stance foot), else z (the foot stays where it is).
+        """
+        best: tuple[float, np.ndarray] | None = None
+        if self._terrain is not None:
+            for surface in self._terrain.surfaces:
+                h = surface.height_at(x, y)
+                if h > z + 0.02 or not surface.contains((x, y, h), tolerance=1e-3):
+                    continue
+                if best is None or h > best[0]:
+                    best = (h, np.asarray(surface.normal, dtype=float))
+        if best is not None:
+            return best
+        return (fallback if fallback is not None else z), np.array([0.0, 0.0, 1.0])
+
+    def _landing_plan(self, name: str, placement: pin.SE3, stance_z: float | None, t: float) -> dict:
+        """Landing reference of an airborne foot captured at ``placement`` (module docstring)."""
+        s = self.settings
+        effector = self.robot.effector(name)
+        p0 = placement.translation.copy()
+        offset = effector.radius if effector.contact == "point" else 0.0
+        z_contact = float(p0[2]) - offset
+        ground, normal = self._ground_below(float(p0[0]), float(p0[1]), z_contact, stance_z)
+        z_goal = ground + offset - s.landing_penetration
+        duration = max(s.landing_min_sec, 1.875 * abs(z_goal - float(p0[2])) / s.landing_speed)
+        rotation = None
+        if effector.contact == "flat":  # level the sole on the surface, keep its heading
+            x_axis = placement.rotation[:, 0] - (placement.rotation[:, 0] @ normal) * normal
+            if _norm(x_axis) < 1e-6:
+                x_axis = np.array([1.0, 0.0, 0.0]) - normal[0] * normal
+            x_axis = x_axis / _norm(x_axis)
+            rotation = np.column_stack([x_axis, _cross(normal, x_axis), normal])
+        return {"p0": p0, "z_goal": z_goal, "ground": ground, "t0": t, "T": duration, "rotation": rotation}
+
+    def _landing_step(self, measured: MeasuredState) -> tuple[str, ...]:
+        """Move touched-down landing feet to the stance; set the swing references of the others."""
+        b, s = self._balance, self.settings
+        assert b is not None
+        t = float(measured.t)
+        touched = []
+        for name, land in b["landing"].items():
+            flag = None if measured.contacts is None else measured.contacts.get(name)
+            if flag is None:
+                flag = self._contact_point_height(name) <= land["ground"] + s.landing_contact_tolerance
+            if flag:
+                touched.append(name)
+        if touched:
+            for name in touched:
+                del b["landing"][name]
+                b["since"][name] = t
+            b["settle_since"] = t  # see _balance_references
+        contacts = list(b["contacts"])  # fully loaded stance
+        for name, since in list(b["since"].items()):  # touch-downs ramping their force bound in
+            blend = (t - since) / s.touchdown_blend_sec if s.touchdown_blend_sec > 0.0 else 1.0
+            if blend >= 1.0:
+                del b["since"][name]
+                b["contacts"] = b["contacts"] + (self._balance_contact(name, 1.0),)
+                contacts.append(b["contacts"][-1])
+            else:
+                contacts.append(self._balance_contact(name, blend))
+        order = {e.name: i for i, e in enumerate(self._feet)}
+        contacts.sort(key=lambda c: order.get(c.effector, len(order)))  # robot order, as at capture
+        b["contacts"] = tuple(sorted(b["contacts"], key=lambda c: order.get(c.effector, len(order))))
+        if touched or len(contacts) != len(b.get("wrench_contacts", ())):
+            b["wrench"] = self._balance_wrench(tuple(contacts))
+        b["wrench_contacts"] = tuple(contacts)
+        swing = []
+        for name, land in b["landing"].items():
+            elapsed = t - land["t0"]
+            u = min(max(elapsed / land["T"], 0.0), 1.0)
+            d1, d2 = _minimum_jerk_derivatives(u)
+            dz = land["z_goal"] - land["p0"][2]
+            ref = self.hid.swing.references[name]
+            ref.position[:] = land["p0"]
+            ref.position[2] = land["p0"][2] + minimum_jerk_sigma(u) * dz
+            ref.velocity[:] = 0.0
+            ref.velocity[2] = d1 * dz / land["T"]
+            ref.acceleration[:] = 0.0
+            ref.acceleration[2] = d2 * dz / land["T"] ** 2
+            if elapsed > land["T"]:  # no touch-down yet: keep reaching down slowly, bounded
+                extra = min(0.5 * s.landing_speed * (elapsed - land["T"]), s.landing_reach)
+                ref.position[2] -= extra
+                ref.velocity[2] = -0.5 * s.landing_speed if extra < s.landing_reach else 0.0
+            ref.rotation = land["rotation"]
+            swing.append(name)
+        return tuple(swing)
+
+    def _posture_for_com_shift(self, shift: np.ndarray, contacts: tuple[Contact, ...]) -> np.ndarray:
+        r"""Joints that move the base by ``shift`` (world, m) with the ``contacts`` held, first order.
+
+        J_c [Rᵀ shift; 0; δq] = 0  ⇒  δq = −J_c,q⁺ J_c,lin-base Rᵀ shift (least squares, each
+        joint bounded by 0.3 rad); the base translation approximates the CoM one.
+        """
+        st = self.state
+        q_joints = st.q[7:].copy()
+        if not contacts:
+            return q_joints
+        Jc = np.vstack([st.jacobian(c.effector)[: c.dimension] for c in contacts])
+        base_shift = _rotation(st.q[3:7]).T @ shift
+        dq = np.linalg.lstsq(Jc[:, 6:], -Jc[:, :3] @ base_shift, rcond=1e-6)[0]
+        return q_joints + np.clip(dq, -0.3, 0.3)
 
     def _balance_references(self, measured: MeasuredState):  # type: ignore[no-untyped-def]
         if self._balance is None:
             self._balance = self._capture_balance(measured)
             self.hid.posture.set_reference(self._balance["q"], np.zeros(self.n), np.zeros(self.n))
+        swing: tuple[str, ...] = ()
+        contacts = self._balance["contacts"]
+        if self._balance["landing"] or self._balance["since"]:
+            swing = self._landing_step(measured)
+            contacts = self._balance["wrench_contacts"]
         b, st, s = self._balance, self.state, self.settings
         h = st.h
         dr = st.com - b["com"]
-        if b["contacts"]:
+        if "settle_since" in b:
+            # After a touch-down the joints captured mid-swing (and the CoM height, which sank
+            # while the robot stood on the line support) are inconsistent with the CoM
+            # reference: a posture held at the touch-down joints fights the CoM task (measured
+            # on Solo12: the body stays 2.4 cm low for good). Until the CoM is back within 5 mm
+            # (at most settle_max_sec) the posture reference is the measured joints moved by
+            # the first-order step that translates the base by −δr with the stance feet held,
+            # then the settled posture is captured.
+            b["q"] = self._posture_for_com_shift(-dr, contacts)
+            if not b["landing"] and (
+                _norm(dr) < 0.005 or float(measured.t) - b["settle_since"] > s.settle_max_sec
+            ):
+                del b["settle_since"]
+        if contacts:
             hdot_des = np.concatenate([-self.mass * s.com_kp * dr - s.lmom_kd * h[:3], -s.amom_kd * h[3:]])
         else:  # nothing to push on: free fall is the only feasible linear momentum rate
             hdot_des = np.concatenate([self.mass * GRAVITY, -s.amom_kd * h[3:]])
@@ -728,7 +920,17 @@ class Controller:
         self.hid.base_orientation.set_reference(b["rotation"], np.zeros(3), np.zeros(3))
         self.hid.posture.set_reference(b["q"], np.zeros(self.n), np.zeros(self.n))
         errors = (_norm(dr), _norm(h[:3]), _norm(h[3:]))
-        return b["contacts"], (), np.zeros(6), h.copy(), errors
+        return self._reuse_contacts(tuple(contacts)), swing, np.zeros(6), h.copy(), errors
+
+
+def minimum_jerk_sigma(u: float) -> float:
+    """σ(u) = 10 u³ − 15 u⁴ + 6 u⁵ on u ∈ [0, 1] (the planner's swing blend)."""
+    return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+
+
+def _minimum_jerk_derivatives(u: float) -> tuple[float, float]:
+    """σ'(u) = 30 u² (1 − u)², σ''(u) = 60 u (1 − u)(1 − 2u); zero at both ends."""
+    return 30.0 * u * u * (1.0 - u) ** 2, 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u)
 
 
 def run_closed_loop(

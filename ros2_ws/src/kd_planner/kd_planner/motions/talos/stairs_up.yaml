@@ -1,5 +1,6 @@
 # TALOS climbing three 0.1 m stairs (0.3 m treads), both feet on each tread
-# ("mark time"), single support 0.8 s, double support 0.4 s.
+# ("mark time"), single support 0.8 s, double support 0.4 s. Footholds 0.33 m apart
+# (toe 0.08 m before the next riser, heel 0.02 m past the previous edge).
 robot: talos
 name: stairs_up
 description: climb three 0.1 m stairs with 0.3 m treads, both feet on every tread
@@ -14,16 +15,16 @@ terrain:
 contacts:
   right_sole:
     - {t_start: 0.0, t_end: 1.0, surface: ground}
-    - {t_start: 1.8, t_end: 3.4, offset: [0.36, 0.0], surface: step1}
-    - {t_start: 4.2, t_end: 5.8, offset: [0.66, 0.0], surface: step2}
-    - {t_start: 6.6, t_end: 9.2, offset: [0.96, 0.0], surface: top}
+    - {t_start: 1.8, t_end: 3.4, offset: [0.33, 0.0], surface: step1}
+    - {t_start: 4.2, t_end: 5.8, offset: [0.63, 0.0], surface: step2}
+    - {t_start: 6.6, t_end: 9.2, offset: [0.93, 0.0], surface: top}
   left_sole:
     - {t_start: 0.0, t_end: 2.2, surface: ground}
-    - {t_start: 3.0, t_end: 4.6, offset: [0.36, 0.0], surface: step1}
-    - {t_start: 5.4, t_end: 7.0, offset: [0.66, 0.0], surface: step2}
-    - {t_start: 7.8, t_end: 9.2, offset: [0.96, 0.0], surface: top}
+    - {t_start: 3.0, t_end: 4.6, offset: [0.33, 0.0], surface: step1}
+    - {t_start: 5.4, t_end: 7.0, offset: [0.63, 0.0], surface: step2}
+    - {t_start: 7.8, t_end: 9.2, offset: [0.93, 0.0], surface: top}
 targets:
-  com_offset: [0.96, 0.0, 0.3]
+  com_offset: [0.93, 0.0, 0.3]
   lmom: [0.0, 0.0, 0.0]
   amom: [0.0, 0.0, 0.0]
 dynamics:
@@ -36,5 +37,11 @@ dynamics:
   weights: {com_height: 100.0}
   max_iterations: 30
   tolerance: 1.0e-4
-kinematics: {}
+kinematics:
+  # The sole is 0.2 m long. With the default 0.05 m swing apex (above the higher tread)
+  # the symmetric bump lets the toe reach the next riser while still 2.6 cm below its
+  # tread: in MuJoCo the toe stubs the riser of step2 (base pushed back 0.1 m, then the
+  # robot falls). With 0.09 m the sole is 0.03 m above the next tread when the toe
+  # passes the riser, and the heel clears the previous edge by 0.03 m at touch-down.
+  swing_height_m: 0.09
 kinodynamic: {}
