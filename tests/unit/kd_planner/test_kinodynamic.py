@@ -169,8 +169,8 @@ def test_kinodynamic_settings_validation() -> None:
 # Shipped motions the loop cannot make consistent (measured; see the kinematics report):
 # the motion files ask for contacts out of reach or momentum no whole body can produce.
 KNOWN_INFEASIBLE = {
-    "talos/stairs_handrail": "the hands stay on the rails 0.35 m behind the CoM at the top of the stairs: "
-    "out of arm reach (InfeasibleProblem, right/left hand at knot ~89)",
+    "talos/stairs_handrail": "the hands' rail contacts lag the body (0.35 m behind the CoM at the top of the "
+    "stairs): out of arm reach, InfeasibleProblem naming the hand and knot",
     "talos/stairs_tilted": "time-optimized dynamics asks for |k|/m up to 0.62 m^2/s on the rolled tread; the "
     "alternation reduces the mismatch (0.62, 0.17, 0.12, ...) but not reliably below 0.05 in 6 passes (some runs "
     "converge, others end at 0.067-0.08; the dynamics' time limits make the passes load dependent)",
