@@ -186,6 +186,8 @@ def plan_motion(
             f"iterations, residual {dyn.report.residual:.2e}, {time.perf_counter() - t0:.2f} s"
         )
         t0 = time.perf_counter()
+        # Time optimization moves the knots: contact phases are mapped to the optimized clock.
+        plan_contacts = traj.retimed_contact_plan(spec.contact_plan)
         kin = solve_kinematics(
             robot,
             traj,
@@ -310,7 +312,7 @@ def _motion_plan(
         q=kin.q.copy(),
         v=kin.v.copy(),
         a=kin.a.copy(),
-        contact_plan=spec.contact_plan,
+        contact_plan=traj.retimed_contact_plan(spec.contact_plan),
         terrain=spec.terrain,
         stats=stats,
         motion_name=spec.name,
