@@ -135,7 +135,10 @@ def test_bad_requests_are_refused_and_the_graph_keeps_working(solo: tuple[Graph,
         "/planner/plan_motion", PlanMotion, PlanMotion.Request(robot="solo12", motion="moonwalk"), "motion"
     )
     refuse(
-        "/planner/plan_motion", PlanMotion, PlanMotion.Request(robot="solo12", motion_yaml="knots: [1, 2"), ""
+        "/planner/plan_motion",
+        PlanMotion,
+        PlanMotion.Request(robot="solo12", motion_yaml="knots: [1, 2"),
+        "not valid YAML",
     )
     refuse("/planner/plan_motion", PlanMotion, PlanMotion.Request(robot="solo12"), "motion")
     refuse(
