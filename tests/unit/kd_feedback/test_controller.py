@@ -302,3 +302,16 @@ def test_stop_mid_trot_swing_lands_the_airborne_feet_and_balances(flags):
     assert np.linalg.norm(v[:6]) < 0.05
     feet = sim.effector_positions()
     assert all(abs(p[2] - robot.effector(n).radius) < 0.01 for n, p in feet.items())  # on the ground
+
+
+def test_joint_gain_trust_fades_k_q_out_far_from_the_plan():
+    controller = Controller(load_robot("solo12"), ControllerSettings(joint_gain_trust_m=(0.02, 0.04)))
+    assert controller._joint_gain_trust(0.0) == 1.0
+    assert controller._joint_gain_trust(0.02) == 1.0
+    assert controller._joint_gain_trust(0.03) == pytest.approx(0.5)
+    assert controller._joint_gain_trust(0.04) == 0.0
+    assert controller._joint_gain_trust(0.5) == 0.0
+    with pytest.raises(KdError, match="joint_gain_trust_m"):
+        ControllerSettings(joint_gain_trust_m=(0.04, 0.02))
+    with pytest.raises(KdError, match="landing_speed"):
+        ControllerSettings(landing_speed=0.0)

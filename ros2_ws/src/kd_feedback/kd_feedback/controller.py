@@ -177,6 +177,8 @@ class ControllerSettings:
             (<= 0: unbounded).
         contact_consistent_correction: map δτ = K_q δx to accelerations through the
             contact-constrained inverse inertia (True) or the free one, M⁻¹ (False).
+        joint_gain_trust_m: (full, none) CoM errors [m] between which the K_q correction
+            fades out (``Controller._joint_gain_trust``).
         landing_speed: peak descent speed of a landing foot in balance [m/s].
         landing_min_sec: shortest landing descent [s].
         landing_penetration: the landing target lies this far below the surface [m].
@@ -203,6 +205,7 @@ class ControllerSettings:
     fallback_damping: float = 0.1
     joint_correction_limit: float = 50.0
     contact_consistent_correction: bool = True
+    joint_gain_trust_m: tuple[float, float] = (0.02, 0.04)
     landing_speed: float = 0.6
     landing_min_sec: float = 0.06
     landing_penetration: float = 0.015
@@ -222,6 +225,11 @@ class ControllerSettings:
         ):  # fmt: skip
             if getattr(self, name) < 0.0:
                 raise KdError(f"ControllerSettings.{name}={getattr(self, name)} must be >= 0")
+        low, high = self.joint_gain_trust_m
+        if not 0.0 <= low < high:
+            raise KdError(
+                f"ControllerSettings.joint_gain_trust_m={self.joint_gain_trust_m} needs 0 <= low < high"
+            )
         if not 0.0 <= self.fallback_decay <= 1.0:
             raise KdError(f"ControllerSettings.fallback_decay={self.fallback_decay} must be in [0, 1]")
 
@@ -662,13 +670,33 @@ class Controller:
         R_plan = _rotation(sample.q[3:7])
         self.hid.base_orientation.set_reference(R_plan, R_plan @ sample.v[3:6], R_plan @ a_ff[3:6])
         correction = None
-        if gains is not None and "K_q" in gains.gains:
+        trust = self._joint_gain_trust(errors_com := _norm(dh[:3]))
+        if gains is not None and "K_q" in gains.gains and trust > 0.0:
             dx = np.concatenate([pin.difference(self.robot.model, sample.q, st.q), st.v - sample.v])
-            correction = self._joint_correction(gains.at("K_q", tau_p) @ dx, contacts_tuple)
+            correction = trust * self._joint_correction(gains.at("K_q", tau_p) @ dx, contacts_tuple)
         self.hid.posture.set_reference(sample.q[7:], sample.v[6:], a_ff[6:], correction)
         h_des = np.concatenate([sample.lmom, sample.amom])
-        errors = (_norm(dh[:3]), _norm(dh[3:6]), _norm(dh[6:9]))
+        errors = (errors_com, _norm(dh[3:6]), _norm(dh[6:9]))
         return contacts_tuple, tuple(swing), h_des, h.copy(), errors
+
+    def _joint_gain_trust(self, com_error: float) -> float:
+        r"""Factor in [0, 1] on the K_q correction: 1 below ``joint_gain_trust_m[0]`` of CoM error,
+        0 above ``joint_gain_trust_m[1]``, linear in between.
+
+        K_q is a linearization of the optimal policy about the plan (Sec. 5.4): it is valid
+        only near it. Measured on Talos ``stairs_up`` (library MuJoCo, gains of
+        ``compute_gains``): when the CoM is 5-6 cm off the plan in single support, the K_q
+        correction drives the robot further away (lateral CoM error 0.1 m in 0.5 s, fall at
+        4.5 s), while the same run without K_q, or with this fade, completes; on the Solo12
+        sway (errors < 2 mm) K_q halves the joint-velocity error. K_λ and K_h stay on: they
+        act on the centroidal references, which the HID keeps feasible.
+        """
+        low, high = self.settings.joint_gain_trust_m
+        if com_error <= low:
+            return 1.0
+        if com_error >= high:
+            return 0.0
+        return (high - com_error) / (high - low)
 
     def _joint_correction(self, dtau: np.ndarray, contacts: tuple[Contact, ...]) -> np.ndarray:
         r"""δq̈_joints of a torque correction δτ through the contact-consistent inverse inertia.
