@@ -315,3 +315,39 @@ def test_joint_gain_trust_fades_k_q_out_far_from_the_plan():
         ControllerSettings(joint_gain_trust_m=(0.04, 0.02))
     with pytest.raises(KdError, match="landing_speed"):
         ControllerSettings(landing_speed=0.0)
+
+
+def test_reset_during_balance_recaptures_at_the_new_state():
+    """A simulator reset (state jump not explained by the velocity) re-captures balance there.
+
+    Before the fix the balance reference stayed at the pre-reset (sagged) CoM and the
+    controller pulled the freshly reset robot 3 cm down again.
+    """
+    robot, sim, interface, controller = make_loop("solo12")
+    standing = robot.standing_configuration()
+    for _ in range(300):  # no controller yet: the robot sags under joint damping
+        sim.step(-0.05 * sim.state()[1][6:])
+    run_closed_loop(controller, interface, 0.2)
+    sagged_com = robot.com(sim.state()[0])
+    assert robot.com(standing)[2] - sagged_com[2] > 0.01
+    sim.reset(standing)
+    reports = run_closed_loop(controller, interface, 0.5)
+    com = robot.com(sim.state()[0])
+    assert abs(com[2] - robot.com(standing)[2]) < 0.005
+    assert reports[-1].com_error_m < 0.005
+    assert controller.failures == 0
+
+
+def test_real_motion_is_not_a_state_jump():
+    """A fast but physical base motion (1.5 m/s) never triggers the jump detector."""
+    robot = load_robot("solo12")
+    controller = Controller(robot)
+    q = robot.standing_configuration()
+    v = np.zeros(robot.nv)
+    v[2] = 1.5
+    controller.tick(MeasuredState(0.0, q, v))
+    q2 = q.copy()
+    q2[2] += 1.5e-3
+    assert not controller._base_jumped(q2, v, 1e-3)
+    q2[2] += 0.02
+    assert controller._base_jumped(q2, v, 1e-3)

@@ -170,7 +170,10 @@ class ControllerSettings:
         friction: Coulomb coefficient when the plan's terrain does not give one.
         contact_height_tolerance: a foot is "in contact" (when the state has no contact
             flags) if its contact point is within this height of the lowest foot [m].
-        jump_position: a base jump larger than this between ticks [m] re-captures balance.
+        jump_position: a base displacement between two states that differs from what the
+            measured base velocity explains, ||Δp − R v Δt||, by more than this [m] is a state
+            jump (e.g. a simulator reset) and re-captures balance. Real motion always matches
+            its velocity to well under 1 mm per tick, while a reset of a few cm must be caught.
         fallback_decay: per failed tick factor on the last valid torques.
         fallback_damping: joint damping of the safe command [N m s/rad].
         joint_correction_limit: bound on each joint's K_q acceleration correction δq̈ [rad/s²]
@@ -200,7 +203,7 @@ class ControllerSettings:
     touchdown_blend_sec: float = 0.02
     friction: float = 0.7
     contact_height_tolerance: float = 0.02
-    jump_position: float = 0.05
+    jump_position: float = 0.005
     fallback_decay: float = 0.95
     fallback_damping: float = 0.1
     joint_correction_limit: float = 50.0
@@ -425,6 +428,8 @@ class Controller:
         self._last_tau = np.zeros(self.n)
         self._fail_streak = 0
         self._last_base: np.ndarray | None = None
+        self._last_base_velocity = np.zeros(3)
+        self._last_time = 0.0
         self._last_t = -math.inf
         self._stance_since: dict[str, float] = {}
         self._last_contacts: tuple[Contact, ...] | None = None
@@ -495,6 +500,13 @@ class Controller:
             tau = tau - self.settings.fallback_damping * joint_velocity
         return np.clip(tau, -self.robot.tau_max, self.robot.tau_max)
 
+    def _base_jumped(self, q: np.ndarray, v: np.ndarray, t: float) -> bool:
+        """Base displacement since the last state not explained by the base velocity (trapezoid)."""
+        assert self._last_base is not None
+        dt = min(max(t - self._last_time, 0.0), 0.1)
+        velocity = 0.5 * (self._last_base_velocity + _rotation(q[3:7]) @ v[:3])
+        return _norm(q[:3] - self._last_base - velocity * dt) > self.settings.jump_position
+
     def _tick(self, measured: MeasuredState) -> TickReport:
         q = np.asarray(measured.q, dtype=float)
         v = np.asarray(measured.v, dtype=float)
@@ -505,11 +517,13 @@ class Controller:
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             raise KdError("state holds NaN or inf")
         t = float(measured.t)
-        if self._last_base is not None and _norm(q[:3] - self._last_base) > self.settings.jump_position:
+        if self._last_base is not None and self._base_jumped(q, v, t):
             if self.mode == "balance":
                 self._balance = None  # state jumped (e.g. reset): re-capture
                 self.last_message = "state jump detected; balance re-captured"
         self._last_base = q[:3].copy()
+        self._last_base_velocity = _rotation(q[3:7]) @ v[:3]
+        self._last_time = t
         self.state.update(q, v)
 
         if self._pending is not None:
