@@ -326,7 +326,7 @@ def test_reset_during_balance_recaptures_at_the_new_state():
     robot, sim, interface, controller = make_loop("solo12")
     standing = robot.standing_configuration()
     for _ in range(300):  # no controller yet: the robot sags under joint damping
-        sim.step(-0.05 * sim.state()[1][6:])
+        sim.step(-0.5 * sim.state()[1][6:])
     run_closed_loop(controller, interface, 0.2)
     sagged_com = robot.com(sim.state()[0])
     assert robot.com(standing)[2] - sagged_com[2] > 0.01
