@@ -133,6 +133,9 @@ def test_execute_requests_over_ros():
     plan = sway_plan(robot, knots=41)
     with graph("solo12") as g, Client(g.domain_id) as client:
         watch = Watch(client)
+        # the bridge steps with damping until the controller's first answer: start from standing
+        reset = client.call("/mujoco_bridge/reset", ResetSimulation, ResetSimulation.Request(), 30.0)
+        assert reset.success, reset.message
         watch.wait_sim(0.2, 120.0)
 
         def execute(p, gains=None, delay=0.0):

@@ -32,7 +32,9 @@ and commands stamped before the reset are dropped. ``steps`` in the status
 counts the steps since the last reset.
 
 Parameters: ``robot`` (solo12|talos, read-only), ``mode`` (lockstep|realtime,
-read-only), ``lockstep_wait_sec`` (0.1), ``command_timeout_sec`` (0.02 of sim
+read-only), ``lockstep_wait_sec`` (1.0: long enough that a loaded machine or a
+GIL-heavy service in the controller process never makes lockstep skip an answer, so
+runs stay deterministic), ``command_timeout_sec`` (0.02 of sim
 time), ``damping`` (N m s/rad; < 0 = the robot's posture-hold K_d:
 0.05 for solo12, 0.1 tau_max for talos), ``initial_posture`` (an SRDF posture
 name; "" = the robot's reference posture) or ``initial_q`` (nq values; empty =
@@ -112,7 +114,7 @@ class MujocoBridge(Node):
         )
         # numbers: dynamic typing so that "damping: 1" in a YAML file works; checked by _parameter_problem
         for name, default, description in (
-            ("lockstep_wait_sec", 0.1, "wall time to wait for the answer to a state [s], in [0, 60]"),
+            ("lockstep_wait_sec", 1.0, "wall time to wait for the answer to a state [s], in [0, 60]"),
             ("command_timeout_sec", 0.02, "sim time after which a command is stale [s], in [0, 10]"),
             ("damping", -1.0, "joint damping [N m s/rad]; < 0: the robot's default"),
         ):
