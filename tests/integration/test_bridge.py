@@ -424,7 +424,9 @@ def test_realtime_mode_is_paced_by_the_wall_clock() -> None:
         # state stays physical here, the standing accuracy is the lockstep test's business
         heights = [m.pose.pose.position.z for m in samples.base if stamp_sec(m) >= first.sim_time_sec]
         assert heights and all(math.isfinite(z) for z in heights)
-        assert 0.5 * robot.standing_configuration()[2] < min(heights) and max(heights) < 1.0
+        # a delayed PD hold may sag (seen: to 0.50 of the standing height under CI load); a collapse with
+        # damping only ends near 0.12 of it, so 0.25 still tells "held up" from "fell"
+        assert 0.25 * robot.standing_configuration()[2] < min(heights) and max(heights) < 1.0
 
 
 def test_base_state_carries_pinocchio_conventions(solo: Any) -> None:
