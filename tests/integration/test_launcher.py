@@ -72,10 +72,13 @@ def test_two_graphs_get_different_domains_and_cannot_see_each_other(tmp_path: Pa
     ):
         assert a.domain_id != b.domain_id
         with Client(a.domain_id) as c:
+
+            def services() -> set[str]:
+                return {name for name, _ in c.node.get_service_names_and_types()}
+
+            assert c.spin_until(lambda: "/left/ping" in services(), 20.0)  # discovery takes a moment
             c.spin_for(1.0)
-            services = {name for name, _ in c.node.get_service_names_and_types()}
-        assert "/left/ping" in services
-        assert "/right/ping" not in services
+            assert "/right/ping" not in services()
 
 
 def _launch_cli(graph_file: Path, tmp_path: Path) -> subprocess.Popen:
