@@ -68,6 +68,7 @@ def execute_and_wait(client: Any, plan_msg: Any, gains_msg: Any, duration: float
 
     Returns (execute response, plan start in sim time or None when it never started).
     """
+    from kd_core.stamps import stamp_to_sec
     from kd_msgs.msg import ControllerStatus
     from kd_msgs.srv import ExecutePlan
 
@@ -84,11 +85,11 @@ def execute_and_wait(client: Any, plan_msg: Any, gains_msg: Any, duration: float
             nonlocal plan_start
             for s in statuses:
                 if s.mode == "execute" and s.plan_id == plan_msg.plan_id and plan_start is None:
-                    plan_start = s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec - s.plan_time_sec
+                    plan_start = stamp_to_sec(s.header.stamp) - s.plan_time_sec
             if plan_start is None or not statuses:
                 return False
             last = statuses[-1]
-            now = last.header.stamp.sec + 1e-9 * last.header.stamp.nanosec
+            now = stamp_to_sec(last.header.stamp)
             return now >= plan_start + duration + SETTLE_SEC
 
         client.spin_until(done, timeout_sec)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+from kd_core.qos import LATCHED_QOS, reliable_qos
 
 BUILTIN_TYPES = {
     "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
@@ -88,10 +88,8 @@ class Recorder:
             type_name = f"{module}/msg/{msg_type.__name__}"
             record = RecordedTopic(name, type_name, msg_type)
             self.topics[name] = record
-            qos = QoSProfile(depth=1000, reliability=QoSReliabilityPolicy.RELIABLE)
-            if name.endswith("motion_plan") or name.endswith("markers"):
-                qos = QoSProfile(depth=1, reliability=QoSReliabilityPolicy.RELIABLE,
-                                 durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
+            latched = name.endswith("motion_plan") or name.endswith("markers")
+            qos = LATCHED_QOS if latched else reliable_qos(1000)
             subscription = client.node.create_subscription(
                 msg_type,
                 name,

@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from kd_core.plan import MotionPlan
 from kd_core.robots import RobotModel
+from kd_core.stamps import stamp_to_sec
 
 FALL_TILT_RAD = np.deg2rad(30.0)
 
@@ -33,10 +34,6 @@ class MeasuredRun:
     contact_t: np.ndarray  # (C,) sim time of contact messages
     contact_force: np.ndarray  # (C, E, 3) measured contact force per effector [N], world
     in_contact: np.ndarray  # (C, E) bool
-
-
-def stamp_sec(stamp: Any) -> float:
-    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
 
 
 def measured_run(robot: RobotModel, joint_states: list[Any], base_states: list[Any], wrenches: list[Any],
@@ -61,7 +58,7 @@ def measured_run(robot: RobotModel, joint_states: list[Any], base_states: list[A
             if i is not None:
                 q[7 + i] = pos
                 v[6 + i] = vel
-        rows_t.append(stamp_sec(js.header.stamp))
+        rows_t.append(stamp_to_sec(js.header.stamp))
         rows_q.append(q)
         rows_v.append(v)
     t = np.array(rows_t)
@@ -85,7 +82,7 @@ def measured_run(robot: RobotModel, joint_states: list[Any], base_states: list[A
                 f = w.wrenches[j].force
                 forces[e] = [f.x, f.y, f.z]
                 contact[e] = bool(w.in_contact[j]) if j < len(w.in_contact) else False
-        ct.append(stamp_sec(w.header.stamp))
+        ct.append(stamp_to_sec(w.header.stamp))
         cf.append(forces)
         cc.append(contact)
     return MeasuredRun(

@@ -9,7 +9,8 @@ from typing import Any
 
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
+
+from kd_core.qos import reliable_qos
 
 
 class Client:
@@ -66,9 +67,7 @@ class Client:
 
     def subscribe(self, topic: str, msg_type: Any, callback: Callable[[Any], None], *,
                   depth: int = 10, transient_local: bool = False) -> Any:  # fmt: skip
-        qos = QoSProfile(depth=depth, reliability=QoSReliabilityPolicy.RELIABLE)
-        if transient_local:
-            qos.durability = QoSDurabilityPolicy.TRANSIENT_LOCAL
+        qos = reliable_qos(depth, transient_local=transient_local)
         return self.node.create_subscription(msg_type, topic, callback, qos)
 
     def collect(self, topic: str, msg_type: Any, count: int, timeout_sec: float, **kwargs: Any) -> list[Any]:

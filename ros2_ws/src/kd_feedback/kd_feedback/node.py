@@ -50,27 +50,20 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from kd_core import ros_convert
 from kd_core.errors import KdError
+from kd_core.node_main import run_node
+from kd_core.qos import STATE_QOS, STATUS_QOS
 from kd_core.robots import load_robot, robot_names
+from kd_core.stamps import stamp_to_ns
 from kd_feedback.controller import Controller, ControllerSettings, MeasuredState, TickReport
 from kd_msgs.msg import ContactWrenches, ControllerStatus, JointTorqueCommand
 from kd_msgs.srv import ComputeGains, ExecutePlan
 
-STATE_QOS = QoSProfile(
-    reliability=QoSReliabilityPolicy.RELIABLE,
-    history=QoSHistoryPolicy.KEEP_LAST,
-    depth=5,
-    durability=QoSDurabilityPolicy.VOLATILE,
-)
-STATUS_QOS = QoSProfile(
-    reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
-)
 _QP_WINDOW = 4096
 EXECUTORS = ("poll", "split", "single", "multi")
 
@@ -117,10 +110,6 @@ class StatePoller:
                 sub.callback(taken[0])
                 count += 1
         return count
-
-
-def _stamp_ns(stamp: Any) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 class FeedbackNode(Node):
@@ -226,6 +215,11 @@ class FeedbackNode(Node):
             "first state"
         )
 
+    def destroy_node(self) -> None:
+        """Destroy the hidden tick node too."""
+        self.tick_node.destroy_node()
+        super().destroy_node()
+
     # -- parameters ----------------------------------------------------------------------------
 
     def _update_momentum_period(self, rate: float) -> None:
@@ -251,12 +245,12 @@ class FeedbackNode(Node):
     # -- state subscriptions and the tick --------------------------------------------------------
 
     def _on_clock(self, msg: Clock) -> None:
-        self.sim_time_ns = _stamp_ns(msg.clock)
+        self.sim_time_ns = stamp_to_ns(msg.clock)
 
     def _on_contacts(self, msg: ContactWrenches) -> None:
         try:
             self.contacts = {name: bool(flag) for name, flag in zip(msg.effectors, msg.in_contact)}
-            self.contacts_stamp = _stamp_ns(msg.header.stamp)
+            self.contacts_stamp = stamp_to_ns(msg.header.stamp)
         except Exception as exc:  # a malformed message must not stop the node
             self.get_logger().warning(f"bad /contact_wrenches ignored: {exc}")
 
@@ -282,8 +276,8 @@ class FeedbackNode(Node):
         js, base = self.joint_msg, self.base_msg
         if js is None or base is None:
             return
-        stamp = _stamp_ns(js.header.stamp)
-        if stamp != _stamp_ns(base.header.stamp) or stamp == self.last_tick_stamp:
+        stamp = stamp_to_ns(js.header.stamp)
+        if stamp != stamp_to_ns(base.header.stamp) or stamp == self.last_tick_stamp:
             return
         self.last_tick_stamp = stamp
         try:
@@ -492,24 +486,7 @@ def _spin(node: FeedbackNode) -> None:
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node: FeedbackNode | None = None
-    try:
-        node = FeedbackNode()
-        _spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except KdError as exc:
-        print(f"feedback: cannot start: {exc}", flush=True)
-        raise SystemExit(2) from None
-    except Exception:
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.tick_node.destroy_node()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node("feedback", FeedbackNode, _spin, args)
 
 
 if __name__ == "__main__":

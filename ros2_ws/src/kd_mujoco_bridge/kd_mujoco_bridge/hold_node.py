@@ -18,32 +18,21 @@ from __future__ import annotations
 
 import time
 from array import array
-from typing import Any
 
 import numpy as np
-import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from kd_core.node_main import run_node
+from kd_core.qos import STATE_QOS
 from kd_core.robots import load_robot
+from kd_core.stamps import stamp_to_ns
 from kd_msgs.msg import JointTorqueCommand
 from kd_mujoco_bridge.config import posture_configuration
 from kd_mujoco_bridge.fast_io import SubscriptionPoller
 from kd_mujoco_bridge.posture_hold import PostureHold
-
-QOS = QoSProfile(
-    reliability=QoSReliabilityPolicy.RELIABLE,
-    history=QoSHistoryPolicy.KEEP_LAST,
-    depth=5,
-    durability=QoSDurabilityPolicy.VOLATILE,
-)
-
-
-def _stamp_ns(stamp: Any) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 class PostureHoldNode(Node):
@@ -56,10 +45,10 @@ class PostureHoldNode(Node):
         posture = self.get_parameter("posture").value
         self.controller = PostureHold.for_robot(self.robot, posture_configuration(self.robot, posture))
         self.stop_after_ns = int(float(self.get_parameter("stop_after_sec").value) * 1e9)
-        self.publisher = self.create_publisher(JointTorqueCommand, "/joint_torque_cmd", QOS)
+        self.publisher = self.create_publisher(JointTorqueCommand, "/joint_torque_cmd", STATE_QOS)
         self.subscriptions_fast = [
-            self.create_subscription(JointState, "/joint_states", self.on_joints, QOS),
-            self.create_subscription(Odometry, "/base_state", self.on_base, QOS),
+            self.create_subscription(JointState, "/joint_states", self.on_joints, STATE_QOS),
+            self.create_subscription(Odometry, "/base_state", self.on_base, STATE_QOS),
         ]
         self.joints: JointState | None = None
         self.base: Odometry | None = None
@@ -81,8 +70,8 @@ class PostureHoldNode(Node):
     def try_tick(self) -> None:
         if self.joints is None or self.base is None:
             return
-        stamp = _stamp_ns(self.joints.header.stamp)
-        if stamp != _stamp_ns(self.base.header.stamp) or stamp == self.last_tick_ns:
+        stamp = stamp_to_ns(self.joints.header.stamp)
+        if stamp != stamp_to_ns(self.base.header.stamp) or stamp == self.last_tick_ns:
             return
         self.last_tick_ns = stamp
         if self.first_tick_ns < 0:
@@ -117,24 +106,14 @@ def run(node: PostureHoldNode, executor: SingleThreadedExecutor) -> None:
             next_spin = now + 0.1
 
 
+def _spin(node: PostureHoldNode) -> None:
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    run(node, executor)
+
+
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node: PostureHoldNode | None = None
-    try:
-        node = PostureHoldNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        run(node, executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if rclpy.ok():
-            raise
-        # SIGINT/SIGTERM invalidated the context during a publish: a normal shutdown
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node("posture_hold", PostureHoldNode, _spin, args)
 
 
 if __name__ == "__main__":

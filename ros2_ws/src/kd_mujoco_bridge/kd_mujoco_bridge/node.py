@@ -51,21 +51,21 @@ from array import array
 from typing import Any
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Wrench
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from kd_core import ros_convert
 from kd_core.errors import KdError
+from kd_core.node_main import run_node
+from kd_core.qos import STATE_QOS, STATUS_QOS
 from kd_core.robots import load_robot, robot_names
+from kd_core.stamps import set_stamp, stamp_to_ns
 from kd_msgs.msg import BridgeStatus, ContactWrenches, JointTorqueCommand
 from kd_msgs.srv import ApplyWrench, ResetSimulation
 from kd_mujoco_bridge.config import load_terrain_file, posture_configuration, posture_names
@@ -76,22 +76,8 @@ from kd_mujoco_bridge.safety import CommandGate
 from kd_mujoco_bridge.simulator import Simulator
 
 MODES = ("lockstep", "realtime")
-STATE_QOS = QoSProfile(
-    reliability=QoSReliabilityPolicy.RELIABLE,
-    history=QoSHistoryPolicy.KEEP_LAST,
-    depth=5,
-    durability=QoSDurabilityPolicy.VOLATILE,
-)
-STATUS_QOS = QoSProfile(
-    reliability=QoSReliabilityPolicy.RELIABLE, history=QoSHistoryPolicy.KEEP_LAST, depth=10
-)
 _PUBLISHER_CHECK_SEC = 0.1
 _SERVICE_PERIOD_SEC = 0.05  # spinning the executor costs ~1 ms of CPU: at most 20 times per second
-
-
-def _stamp(msg_stamp: Any, time_ns: int) -> None:
-    msg_stamp.sec = time_ns // 1_000_000_000
-    msg_stamp.nanosec = time_ns % 1_000_000_000
 
 
 def _doubles(values: np.ndarray) -> array:
@@ -260,7 +246,7 @@ class MujocoBridge(Node):
 
     # ------------------------------------------------------------------ callbacks
     def _on_command(self, msg: JointTorqueCommand) -> None:
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp_ns = stamp_to_ns(msg.header.stamp)
         torques = (
             np.frombuffer(msg.torques, dtype=np.float64) if isinstance(msg.torques, array) else msg.torques
         )
@@ -339,8 +325,7 @@ class MujocoBridge(Node):
         t = self.time_ns
         listened = self._listened
         if listened["clock"]:
-            self._clock_msg.clock.sec = t // 1_000_000_000
-            self._clock_msg.clock.nanosec = t % 1_000_000_000
+            set_stamp(self._clock_msg.clock, t)
             self.clock_pub.publish(self._clock_msg)
         if listened["base"]:
             self._publish_base(q, v, t)
@@ -352,7 +337,7 @@ class MujocoBridge(Node):
     def _publish_base(self, q: np.ndarray, v: np.ndarray, t: int) -> None:
 
         base = self._base_msg
-        _stamp(base.header.stamp, t)
+        set_stamp(base.header.stamp, t)
         pose = base.pose.pose
         pose.position.x, pose.position.y, pose.position.z = float(q[0]), float(q[1]), float(q[2])
         o = pose.orientation
@@ -364,7 +349,7 @@ class MujocoBridge(Node):
 
     def _publish_contacts(self, t: int) -> None:
         contacts = self._contact_msg
-        _stamp(contacts.header.stamp, t)
+        set_stamp(contacts.header.stamp, t)
         wrenches, flags = [], []
         measured = self.simulator.contact_wrenches()
         for name in contacts.effectors:
@@ -380,7 +365,7 @@ class MujocoBridge(Node):
 
     def _publish_joints(self, q: np.ndarray, v: np.ndarray, t: int) -> None:
         joints = self._joint_msg
-        _stamp(joints.header.stamp, t)
+        set_stamp(joints.header.stamp, t)
         joints.position = _doubles(q[7:])
         joints.velocity = _doubles(v[6:])
         joints.effort = _doubles(self.simulator.last_torque)
@@ -391,7 +376,7 @@ class MujocoBridge(Node):
         sim = (self.time_ns - self._status_sim_ns) * 1e-9
         c = self.gate.counters
         msg = BridgeStatus()
-        _stamp(msg.header.stamp, self.time_ns)
+        set_stamp(msg.header.stamp, self.time_ns)
         msg.robot = self.robot.name
         msg.mode = self.mode
         msg.steps = self.steps
@@ -480,28 +465,14 @@ class MujocoBridge(Node):
             self.step_once()
 
 
+def _spin(node: MujocoBridge) -> None:
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    node.run(executor)
+
+
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node: MujocoBridge | None = None
-    try:
-        node = MujocoBridge()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (KdError, InvalidParameterTypeException, InvalidParameterValueException) as exc:
-        # bad parameters: say which, exit with status 2
-        print(f"mujoco_bridge: cannot start: {exc}", flush=True)
-        raise SystemExit(2) from None
-    except Exception:
-        if rclpy.ok():
-            raise
-        # SIGINT/SIGTERM invalidated the context during a publish: a normal shutdown
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node("mujoco_bridge", MujocoBridge, _spin, args)
 
 
 if __name__ == "__main__":

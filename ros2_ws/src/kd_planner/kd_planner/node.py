@@ -15,16 +15,16 @@ import time
 import traceback
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from visualization_msgs.msg import MarkerArray
 
 from kd_core import ros_convert
 from kd_core.errors import KdError
+from kd_core.node_main import run_node
+from kd_core.qos import LATCHED_QOS
 from kd_core.robots import load_robot, robot_names
 from kd_msgs.msg import MotionPlan as MotionPlanMsg
 from kd_msgs.srv import PlanContacts, PlanMotion
@@ -41,11 +41,8 @@ class PlannerNode(Node):
             ParameterDescriptor(description=f"default robot of requests; one of {robot_names()}"),
         )
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        latched = QoSProfile(
-            depth=1, reliability=QoSReliabilityPolicy.RELIABLE, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL
-        )
-        self.plan_publisher = self.create_publisher(MotionPlanMsg, "~/motion_plan", latched)
-        self.marker_publisher = self.create_publisher(MarkerArray, "~/markers", latched)
+        self.plan_publisher = self.create_publisher(MotionPlanMsg, "~/motion_plan", LATCHED_QOS)
+        self.marker_publisher = self.create_publisher(MarkerArray, "~/markers", LATCHED_QOS)
         group = MutuallyExclusiveCallbackGroup()
         self.create_service(PlanMotion, "~/plan_motion", self.on_plan_motion, callback_group=group)
         self.create_service(PlanContacts, "~/plan_contacts", self.on_plan_contacts, callback_group=group)
@@ -65,6 +62,17 @@ class PlannerNode(Node):
 
     def _progress(self, line: str) -> None:
         self.get_logger().info(line)
+
+    def _refuse(self, service: str, response: Any, exc: Exception) -> None:
+        """Answer ``success=false``: a ``KdError`` is a refused request (logged as a warning),
+        anything else an internal error (logged with its traceback)."""
+        response.success = False
+        if isinstance(exc, KdError):
+            response.message = f"{type(exc).__name__}: {exc}"
+            self.get_logger().warning(f"{service} refused: {response.message}")
+        else:
+            response.message = f"internal error {type(exc).__name__}: {exc}"
+            self.get_logger().error(f"{service} failed: {traceback.format_exc()}")
 
     def on_plan_motion(
         self, request: PlanMotion.Request, response: PlanMotion.Response
@@ -95,14 +103,8 @@ class PlannerNode(Node):
             self.plan_publisher.publish(msg)
             self.marker_publisher.publish(plan_markers(plan, msg.header.stamp))
             self.get_logger().info(response.message)
-        except KdError as exc:
-            response.success = False
-            response.message = f"{type(exc).__name__}: {exc}"
-            self.get_logger().warning(f"plan_motion refused: {response.message}")
         except Exception as exc:
-            response.success = False
-            response.message = f"internal error {type(exc).__name__}: {exc}"
-            self.get_logger().error(f"plan_motion failed: {traceback.format_exc()}")
+            self._refuse("plan_motion", response, exc)
         return response
 
     def on_plan_contacts(
@@ -124,30 +126,22 @@ class PlannerNode(Node):
                 f"{result.objective:.4g}, gap {result.gap:.2%}, {result.nodes} nodes, {result.solve_sec:.2f} s"
             )
             self.get_logger().info(f"plan_contacts: {response.message}")
-        except KdError as exc:
-            response.success = False
-            response.message = f"{type(exc).__name__}: {exc}"
-            self.get_logger().warning(f"plan_contacts refused: {response.message}")
         except Exception as exc:
-            response.success = False
-            response.message = f"internal error {type(exc).__name__}: {exc}"
-            self.get_logger().error(f"plan_contacts failed: {traceback.format_exc()}")
+            self._refuse("plan_contacts", response, exc)
         return response
 
 
-def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = PlannerNode()
+def _spin(node: PlannerNode) -> None:
     executor = MultiThreadedExecutor(num_threads=2)
     executor.add_node(node)
     try:
         executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
     finally:
         executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+
+
+def main(args: list[str] | None = None) -> None:
+    run_node("planner", PlannerNode, _spin, args)
 
 
 if __name__ == "__main__":
