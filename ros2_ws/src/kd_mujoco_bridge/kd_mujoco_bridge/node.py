@@ -66,6 +66,7 @@ from kd_core.node_main import run_node
 from kd_core.qos import STATE_QOS, STATUS_QOS
 from kd_core.robots import load_robot, robot_names
 from kd_core.stamps import set_stamp, stamp_to_ns
+from kd_core.validation import range_problem
 from kd_msgs.msg import BridgeStatus, ContactWrenches, JointTorqueCommand
 from kd_msgs.srv import ApplyWrench, ResetSimulation
 from kd_mujoco_bridge.config import load_terrain_file, posture_configuration, posture_names
@@ -217,9 +218,7 @@ class MujocoBridge(Node):
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
                 return f"{name}={value!r} must be a finite number"
             if name in self._RANGES:
-                low, high = self._RANGES[name]
-                if not low <= value <= high:
-                    return f"{name}={value!r} must be in [{low}, {high}]"
+                return range_problem(name, value, *self._RANGES[name])
         elif name == "initial_posture":
             if value and value not in posture_names(self.robot):
                 return f"initial_posture {value!r} unknown; valid: {posture_names(self.robot)}"

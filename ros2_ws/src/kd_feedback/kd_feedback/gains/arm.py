@@ -50,7 +50,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from kd_feedback.gains.problem import CostExpansion, OptimalControlProblem
+from kd_feedback.gains.isotropic_noise import IsotropicNoiseProblem
+from kd_feedback.gains.problem import CostExpansion
 
 LINK_LENGTHS = (0.30, 0.33)
 COM_DISTANCES = (0.11, 0.16)
@@ -98,7 +99,7 @@ def task_jacobian(x: np.ndarray) -> np.ndarray:
     return out
 
 
-class TwoLinkArmProblem(OptimalControlProblem):
+class TwoLinkArmProblem(IsotropicNoiseProblem):
     """The via-point task of Fig. 34 (see the module docstring).
 
     Args:
@@ -135,18 +136,12 @@ class TwoLinkArmProblem(OptimalControlProblem):
         goal_velocity_weight: float = 2e2,
         control_weight: float = 10.0,
     ) -> None:
-        for name, value in (("process_noise", process_noise), ("measurement_noise", measurement_noise),
-                            ("initial_covariance", initial_covariance)):  # fmt: skip
-            if not np.isfinite(value) or value < 0.0:
-                raise ValueError(f"{name}={value} must be finite and >= 0")
+        self.set_noise_levels(process_noise, measurement_noise, initial_covariance)
         if dt <= 0.0 or duration_sec <= dt:
             raise ValueError(f"need 0 < dt={dt} < duration_sec={duration_sec}")
         self.dt = float(dt)
         self.horizon = int(round(duration_sec / dt))
         self.x0 = np.array([q_start[0], q_start[1], 0.0, 0.0])
-        self.omega = float(process_noise)
-        self.gamma = float(measurement_noise)
-        self.sigma0 = float(initial_covariance)
         targets = [forward_kinematics(np.array(c)) for c in via_configurations]
         n_via = len(targets) - 1
         self.via_knots = tuple(int(round(self.horizon * (i + 1) / (n_via + 1))) for i in range(n_via))
@@ -201,12 +196,6 @@ class TwoLinkArmProblem(OptimalControlProblem):
     def process_noise(self, k: int, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return np.sqrt(self.dt) * np.eye(4), self.omega * np.eye(4)
 
-    def measurement_noise(self, k: int, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return np.eye(4), self.gamma * np.eye(4)
-
-    def initial_covariance(self) -> np.ndarray:
-        return self.sigma0 * np.eye(4)
-
     # --- cost --------------------------------------------------------------------------------
     def _target(self, k: int) -> tuple[np.ndarray, np.ndarray] | None:
         if k in self.via_knots:
@@ -247,10 +236,7 @@ class TwoLinkArmProblem(OptimalControlProblem):
     def final_cost_expansion(self, x: np.ndarray) -> CostExpansion:
         e = task_state(x) - self.goal
         Phi = task_jacobian(x)
-        return CostExpansion(
-            value=self.final_cost(x), qx=Phi.T @ self.W_goal @ e, qu=np.zeros(0), Qxx=Phi.T @ self.W_goal @ Phi,
-            Pxu=np.zeros((4, 0)), Ruu=np.zeros((0, 0)),
-        )  # fmt: skip
+        return CostExpansion.final(self.final_cost(x), Phi.T @ self.W_goal @ e, Phi.T @ self.W_goal @ Phi)
 
     def gain_norms_at_viapoints(self, L: np.ndarray) -> list[float]:
         r"""Gain norm at each via point and at the goal: :math:`\max_k \|L_k\|_F` over the approach

@@ -24,7 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from kd_feedback.gains.problem import CostExpansion, OptimalControlProblem
+from kd_feedback.gains.isotropic_noise import IsotropicNoiseProblem
+from kd_feedback.gains.problem import CostExpansion
 
 AXLE_DISTANCE = 2.0
 TIMESTEP = 0.03
@@ -41,7 +42,7 @@ def _sabs(z: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     return root - p, z / root, p**2 / root**3
 
 
-class CarParkingProblem(OptimalControlProblem):
+class CarParkingProblem(IsotropicNoiseProblem):
     """The car-parking task of Fig. 35-36 (see the module docstring).
 
     Args:
@@ -60,17 +61,11 @@ class CarParkingProblem(OptimalControlProblem):
         horizon: int = 500,
         seed: int = 0,
     ) -> None:
-        for name, value in (("process_noise", process_noise), ("measurement_noise", measurement_noise),
-                            ("initial_covariance", initial_covariance)):  # fmt: skip
-            if not np.isfinite(value) or value < 0.0:
-                raise ValueError(f"{name}={value} must be finite and >= 0")
+        self.set_noise_levels(process_noise, measurement_noise, initial_covariance)
         self.horizon = int(horizon)
         self.x0 = np.array([1.0, 1.0, 1.5 * np.pi, 0.0])
         self.control_lower = np.array([-0.5, -2.0])
         self.control_upper = np.array([0.5, 2.0])
-        self.omega = float(process_noise)
-        self.gamma = float(measurement_noise)
-        self.sigma0 = float(initial_covariance)
         self.seed = seed
 
     def initial_controls(self) -> np.ndarray:
@@ -114,12 +109,6 @@ class CarParkingProblem(OptimalControlProblem):
     def process_noise(self, k: int, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return np.eye(4), self.omega * np.eye(4)
 
-    def measurement_noise(self, k: int, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return np.eye(4), self.gamma * np.eye(4)
-
-    def initial_covariance(self) -> np.ndarray:
-        return self.sigma0 * np.eye(4)
-
     def running_cost(self, k: int, x: np.ndarray, u: np.ndarray) -> float:
         value, _, _ = _sabs(x[:2], RUNNING_SCALE)
         return float(CONTROL_COST @ u**2 + RUNNING_COST @ value)
@@ -141,7 +130,4 @@ class CarParkingProblem(OptimalControlProblem):
 
     def final_cost_expansion(self, x: np.ndarray) -> CostExpansion:
         _, d1, d2 = _sabs(x, FINAL_SCALE)
-        return CostExpansion(
-            value=self.final_cost(x), qx=FINAL_COST * d1, qu=np.zeros(0), Qxx=np.diag(FINAL_COST * d2),
-            Pxu=np.zeros((4, 0)), Ruu=np.zeros((0, 0)),
-        )  # fmt: skip
+        return CostExpansion.final(self.final_cost(x), FINAL_COST * d1, np.diag(FINAL_COST * d2))

@@ -204,10 +204,7 @@ class CentroidalProblem(OptimalControlProblem):
 
     def final_cost_expansion(self, x: np.ndarray) -> CostExpansion:
         QN = self.settings.final_weight * self.Q
-        return CostExpansion(
-            value=self.final_cost(x), qx=QN @ (x - self.states[-1]), qu=np.zeros(0), Qxx=QN,
-            Pxu=np.zeros((9, 0)), Ruu=np.zeros((0, 0)),
-        )  # fmt: skip
+        return CostExpansion.final(self.final_cost(x), QN @ (x - self.states[-1]), QN)
 
     def initial_controls(self) -> np.ndarray:
         return self.controls.copy()

@@ -37,6 +37,13 @@ class CostExpansion:
     Pxu: np.ndarray  # (n, m)
     Ruu: np.ndarray  # (m, m)
 
+    @staticmethod
+    def final(value: float, qx: np.ndarray, Qxx: np.ndarray) -> CostExpansion:
+        """Expansion (39) of a final cost: the state terms, empty control terms (m = 0)."""
+        return CostExpansion(
+            value=value, qx=qx, qu=np.zeros(0), Qxx=Qxx, Pxu=np.zeros((len(qx), 0)), Ruu=np.zeros((0, 0))
+        )
+
 
 @dataclass(frozen=True)
 class LinearQuadraticModel:

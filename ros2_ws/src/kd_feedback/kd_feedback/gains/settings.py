@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kd_core.validation import check_sign
 from kd_feedback.gains.backward_pass import FORMS
 from kd_feedback.gains.errors import InvalidCovariance
 
@@ -117,15 +118,11 @@ class GainSettings:
                     "joint_velocity_scale", "base_position_scale", "base_velocity_scale", "time_limit_sec", "wb_max_step_sec",
                     "force_weight", "torque_weight", "wb_torque_weight", "slack_weight", "wb_force_weight")  # fmt: skip
         for name in positive:
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0.0):
-                raise ValueError(f"GainSettings.{name}={value} must be finite and > 0")
+            check_sign(f"GainSettings.{name}", getattr(self, name), strict=True, error=ValueError)
         nonnegative = ("regularization", "com_weight", "lmom_weight", "amom_weight", "final_weight",
                        "joint_weight", "base_weight", "wb_momentum_weight")  # fmt: skip
         for name in nonnegative:
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0.0):
-                raise ValueError(f"GainSettings.{name}={value} must be finite and >= 0")
+            check_sign(f"GainSettings.{name}", getattr(self, name), error=ValueError)
         noises = ("process_noise", "measurement_noise", "initial_covariance", "wb_process_noise",
                   "wb_measurement_noise", "wb_initial_covariance", "wb_other_noise")  # fmt: skip
         for name in noises:

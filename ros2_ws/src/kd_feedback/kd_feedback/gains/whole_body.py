@@ -281,10 +281,7 @@ class WholeBodyProblem(OptimalControlProblem):
 
     def final_cost_expansion(self, x: np.ndarray) -> CostExpansion:
         QN = self.settings.final_weight * self.Q_knots[-1]
-        return CostExpansion(
-            value=self.final_cost(x), qx=QN @ x, qu=np.zeros(0), Qxx=QN,
-            Pxu=np.zeros((self.state_dim, 0)), Ruu=np.zeros((0, 0)),
-        )  # fmt: skip
+        return CostExpansion.final(self.final_cost(x), QN @ x, QN)
 
     def initial_controls(self) -> np.ndarray:
         return self.controls.copy()

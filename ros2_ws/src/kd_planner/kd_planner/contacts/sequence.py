@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kd_core.errors import InvalidMotion
+from kd_core.validation import check_range
 
 DYNAMICS_MODELS = ("none", "single_iteration", "iterative", "time_varying")
 REACHABILITY_MODELS = ("linear", "soc")
@@ -283,8 +284,7 @@ class ContactPlannerSettings:
             raise InvalidMotion(f"reachability={self.reachability!r}; valid: {list(REACHABILITY_MODELS)}")
         if self.formulation not in FORMULATIONS:
             raise InvalidMotion(f"formulation={self.formulation!r}; valid: {list(FORMULATIONS)}")
-        if not 0.01 <= self.time_step <= 0.5:
-            raise InvalidMotion(f"time_step={self.time_step} must be in [0.01, 0.5] s")
+        check_range("time_step", self.time_step, 0.01, 0.5, unit="s", error=InvalidMotion)
         if self.time_step_range is None:
             object.__setattr__(self, "time_step_range", (0.5 * self.time_step, 1.5 * self.time_step))
         assert self.time_step_range is not None
@@ -296,12 +296,9 @@ class ContactPlannerSettings:
             )
         if not self.time_trust_region > 0.0:
             raise InvalidMotion(f"time_trust_region={self.time_trust_region} must be > 0 s")
-        if not 1 <= self.iterations <= 50:
-            raise InvalidMotion(f"iterations={self.iterations} must be in [1, 50]")
-        if not 0.0 <= self.surface_margin <= 0.2:
-            raise InvalidMotion(f"surface_margin={self.surface_margin} must be in [0, 0.2] m")
-        if not 2 <= self.yaw_sectors <= 16:
-            raise InvalidMotion(f"yaw_sectors={self.yaw_sectors} must be in [2, 16]")
+        check_range("iterations", self.iterations, 1, 50, error=InvalidMotion)
+        check_range("surface_margin", self.surface_margin, 0, 0.2, unit="m", error=InvalidMotion)
+        check_range("yaw_sectors", self.yaw_sectors, 2, 16, error=InvalidMotion)
         if self.absolute_gap < 0.0 or self.relative_gap < 0.0:
             raise InvalidMotion(f"gaps must be >= 0, got {self.absolute_gap=}, {self.relative_gap=}")
         if self.node_limit < 1:
