@@ -317,3 +317,29 @@ def test_exact_merit_equals_monte_carlo_risk_sensitive_cost(sigma: float) -> Non
     else:
         estimate = float(np.log(np.mean(np.exp(sigma * J))) / sigma)
     assert abs(estimate - bp.merit) < 0.02 * bp.merit, (estimate, bp.merit)
+
+
+class ConcaveControlProblem(ScalarProblem):
+    """ScalarProblem with a control cost of -100 u^2: H = R + B^T S B stays indefinite."""
+
+    def running_cost(self, k: int, x: np.ndarray, u: np.ndarray) -> float:
+        return float(x @ x - 100.0 * u @ u)
+
+    def running_cost_expansion(self, k: int, x: np.ndarray, u: np.ndarray) -> CostExpansion:
+        return CostExpansion(
+            self.running_cost(k, x, u), 2 * x, -200.0 * u, 2 * np.eye(1), np.zeros((1, 1)), -200.0 * np.eye(1)
+        )
+
+
+def test_indefinite_hessian_fails_naming_the_knot_and_the_largest_lambda() -> None:
+    from kd_core.errors import SolverFailed
+    from kd_feedback.gains import risk_sensitive_gains
+
+    problem = ConcaveControlProblem(omega=0.0)
+    settings = RiskSensitiveSettings(regularization_max=1.0)
+    with pytest.raises(SolverFailed, match=r"^H \+ lambda I indefinite at knot \d+ up to lambda=1$") as info:
+        solve_risk_sensitive(problem, settings)
+    assert info.value.__cause__ is None and info.value.__suppress_context__
+    controls = np.zeros((problem.horizon, 1))
+    with pytest.raises(SolverFailed, match=r"^H \+ lambda I indefinite at knot \d+ up to lambda=1$"):
+        risk_sensitive_gains(problem, problem.rollout(controls), controls, settings)

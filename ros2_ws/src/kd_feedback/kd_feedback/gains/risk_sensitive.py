@@ -226,6 +226,16 @@ def _breakdown_error(
     )
 
 
+def _regularize_further(settings: RiskSensitiveSettings, lam: float, where: str) -> float:
+    """The next lambda after H + lambda I was indefinite ``where``; ``SolverFailed`` past regularization_max."""
+    lam = max(settings.regularization_min, lam * settings.regularization_factor)
+    if lam > settings.regularization_max:
+        raise SolverFailed(
+            f"H + lambda I indefinite {where} up to lambda={settings.regularization_max:g}"
+        ) from None
+    return lam
+
+
 def solve_risk_sensitive(
     problem: OptimalControlProblem,
     settings: RiskSensitiveSettings | None = None,
@@ -264,11 +274,7 @@ def solve_risk_sensitive(
         except (np.linalg.LinAlgError, FloatingPointError) as exc:
             raise SolverFailed(f"linearization of the initial nominal failed: {exc}") from exc
         except NotPositiveDefinite as exc:
-            lam = max(settings.regularization_min, lam * settings.regularization_factor)
-            if lam > settings.regularization_max:
-                raise SolverFailed(
-                    f"H + lambda I indefinite at knot {exc.knot} up to lambda={settings.regularization_max:g}"
-                ) from None
+            lam = _regularize_further(settings, lam, f"at knot {exc.knot}")
     neutral = settings.sigma == 0.0
 
     def merit_of(x: np.ndarray, u: np.ndarray, backward: BackwardPassResult) -> float:
@@ -337,11 +343,7 @@ def solve_risk_sensitive(
             model, estimator, bp = _evaluate(problem, states, controls, settings, lam)
             break
         except NotPositiveDefinite:
-            lam = max(settings.regularization_min, lam * settings.regularization_factor)
-            if lam > settings.regularization_max:
-                raise SolverFailed(
-                    f"H + lambda I indefinite at the final nominal up to lambda={settings.regularization_max:g}"
-                ) from None
+            lam = _regularize_further(settings, lam, "at the final nominal")
         except BreakdownDetected as exc:
             raise _breakdown_error(problem, states, controls, settings, lam, exc.knot) from None
     return RiskSensitiveResult(
@@ -400,11 +402,7 @@ def risk_sensitive_gains(
         except (FloatingPointError, np.linalg.LinAlgError) as exc:
             raise SolverFailed(f"risk-sensitive gains along the nominal: {exc}") from exc
         except NotPositiveDefinite as exc:
-            lam = max(settings.regularization_min, lam * settings.regularization_factor)
-            if lam > settings.regularization_max:
-                raise SolverFailed(
-                    f"H + lambda I indefinite at knot {exc.knot} up to lambda={settings.regularization_max:g}"
-                ) from None
+            lam = _regularize_further(settings, lam, f"at knot {exc.knot}")
     return RiskSensitiveResult(
         states=np.asarray(states), controls=np.asarray(controls), L=bp.L, l=bp.l, K=estimator.K,
         Sigma=estimator.Sigma, S=bp.S, free=bp.free, cost=problem.total_cost(states, controls), merit=bp.merit,
