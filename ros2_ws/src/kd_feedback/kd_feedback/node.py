@@ -56,6 +56,7 @@ from std_srvs.srv import Trigger
 
 from kd_core import ros_convert
 from kd_core.errors import KdError
+from kd_core.lockstep import StatePair, read_base_state
 from kd_core.node_main import run_node
 from kd_core.qos import STATE_QOS, STATUS_QOS
 from kd_core.robots import load_robot, robot_names
@@ -163,9 +164,7 @@ class FeedbackNode(Node):
         self.command.joint_names = list(self.robot.joint_names)
         self.contacts: dict[str, bool] | None = None
         self.contacts_stamp = -1
-        self.joint_msg: JointState | None = None
-        self.base_msg: Odometry | None = None
-        self.last_tick_stamp = -1
+        self.state = StatePair()  # the latest /joint_states and /base_state, the tick rule
         self.qp_times = np.zeros(_QP_WINDOW)
         self.qp_count = 0
         self.last_report: TickReport | None = None
@@ -255,11 +254,11 @@ class FeedbackNode(Node):
             self.get_logger().warning(f"bad /contact_wrenches ignored: {exc}")
 
     def _on_joint_states(self, msg: JointState) -> None:
-        self.joint_msg = msg
+        self.state.joints = msg
         self._try_tick()
 
     def _on_base_state(self, msg: Odometry) -> None:
-        self.base_msg = msg
+        self.state.base = msg
         self._try_tick()
 
     def _joint_order(self, names: list[str]) -> np.ndarray:
@@ -273,13 +272,10 @@ class FeedbackNode(Node):
         return np.array([lookup[n] for n in expected])
 
     def _try_tick(self) -> None:
-        js, base = self.joint_msg, self.base_msg
-        if js is None or base is None:
+        stamp = self.state.due()
+        if stamp is None:
             return
-        stamp = stamp_to_ns(js.header.stamp)
-        if stamp != stamp_to_ns(base.header.stamp) or stamp == self.last_tick_stamp:
-            return
-        self.last_tick_stamp = stamp
+        js, base = self.state.joints, self.state.base
         try:
             self._tick(js, base, stamp)
         except Exception as exc:  # never leave a state unanswered: damping-free zero command
@@ -292,17 +288,7 @@ class FeedbackNode(Node):
         if self.joint_index is None or len(js.name) != self.n:
             self.joint_index = self._joint_order(list(js.name))
         q, v = self.q, self.v
-        pose = base.pose.pose
-        q[0], q[1], q[2] = pose.position.x, pose.position.y, pose.position.z
-        q[3], q[4], q[5], q[6] = (
-            pose.orientation.x,
-            pose.orientation.y,
-            pose.orientation.z,
-            pose.orientation.w,
-        )
-        twist = base.twist.twist
-        v[0], v[1], v[2] = twist.linear.x, twist.linear.y, twist.linear.z
-        v[3], v[4], v[5] = twist.angular.x, twist.angular.y, twist.angular.z
+        read_base_state(base, q, v)
         position = np.asarray(js.position, dtype=float)
         velocity = np.asarray(js.velocity, dtype=float)
         q[7:] = position[self.joint_index]

@@ -25,10 +25,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from kd_core.lockstep import StatePair, read_base_state
 from kd_core.node_main import run_node
 from kd_core.qos import STATE_QOS
 from kd_core.robots import load_robot
-from kd_core.stamps import stamp_to_ns
 from kd_msgs.msg import JointTorqueCommand
 from kd_mujoco_bridge.config import posture_configuration
 from kd_mujoco_bridge.fast_io import SubscriptionPoller
@@ -50,9 +50,7 @@ class PostureHoldNode(Node):
             self.create_subscription(JointState, "/joint_states", self.on_joints, STATE_QOS),
             self.create_subscription(Odometry, "/base_state", self.on_base, STATE_QOS),
         ]
-        self.joints: JointState | None = None
-        self.base: Odometry | None = None
-        self.last_tick_ns = -1
+        self.state = StatePair()  # the latest /joint_states and /base_state, the tick rule
         self.first_tick_ns = -1
         self.command = JointTorqueCommand()
         self.command.joint_names = list(self.robot.joint_names)
@@ -60,32 +58,27 @@ class PostureHoldNode(Node):
         self.v = np.zeros(self.robot.nv)
 
     def on_joints(self, msg: JointState) -> None:
-        self.joints = msg
+        self.state.joints = msg
         self.try_tick()
 
     def on_base(self, msg: Odometry) -> None:
-        self.base = msg
+        self.state.base = msg
         self.try_tick()
 
     def try_tick(self) -> None:
-        if self.joints is None or self.base is None:
+        stamp = self.state.due()
+        if stamp is None:
             return
-        stamp = stamp_to_ns(self.joints.header.stamp)
-        if stamp != stamp_to_ns(self.base.header.stamp) or stamp == self.last_tick_ns:
-            return
-        self.last_tick_ns = stamp
         if self.first_tick_ns < 0:
             self.first_tick_ns = stamp
         if 0 <= self.stop_after_ns < stamp - self.first_tick_ns:
             return
-        p, o = self.base.pose.pose.position, self.base.pose.pose.orientation
-        t = self.base.twist.twist
-        self.q[0:7] = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
-        self.q[7:] = self.joints.position
-        self.v[0:6] = (t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z)
-        self.v[6:] = self.joints.velocity
+        joints = self.state.joints
+        read_base_state(self.state.base, self.q, self.v)
+        self.q[7:] = joints.position
+        self.v[6:] = joints.velocity
         tau = self.controller.compute_torques(self.q, self.v)
-        self.command.header.stamp = self.joints.header.stamp
+        self.command.header.stamp = joints.header.stamp
         buffer = array("d")
         buffer.frombytes(np.ascontiguousarray(tau).tobytes())
         self.command.torques = buffer
