@@ -166,19 +166,6 @@ def test_kinodynamic_settings_validation() -> None:
         KinodynamicSettings.from_dict({"amom_tolerance": -1})
 
 
-# Shipped motions the loop cannot make consistent (measured; see the kinematics report):
-# the motion files ask for contacts out of reach or momentum no whole body can produce.
-KNOWN_INFEASIBLE = {
-    "talos/stairs_handrail": "the hands' rail contacts lag the body (0.35 m behind the CoM at the top of the "
-    "stairs): out of arm reach, InfeasibleProblem naming the hand and knot",
-    "talos/stairs_tilted": "time-optimized dynamics asks for |k|/m up to 0.62 m^2/s on the rolled tread; the "
-    "alternation reduces the mismatch (0.62, 0.17, 0.12, ...) but not reliably below 0.05 in 6 passes (some runs "
-    "converge, others end at 0.067-0.08; the dynamics' time limits make the passes load dependent)",
-    "talos/stairs_tilted_low_friction": "the same with mu = 0.25: the whole body cannot generate the planned "
-    "angular momentum and the alternation does not converge in 6 passes",
-}
-
-
 def test_torque_limit_rows_are_wired_into_the_loop() -> None:
     robot = load_robot("solo12")
     spec = dataclasses.replace(load_motion("solo12", "jump"), kinodynamic={"torque_limits": True})
@@ -191,15 +178,7 @@ def test_torque_limit_rows_are_wired_into_the_loop() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "full_name",
-    [
-        pytest.param(m, marks=pytest.mark.xfail(reason=KNOWN_INFEASIBLE[m], strict=False))
-        if m in KNOWN_INFEASIBLE
-        else m
-        for m in list_motions()
-    ],
-)
+@pytest.mark.parametrize("full_name", list_motions())
 def test_every_shipped_motion_converges(full_name: str) -> None:
     robot_name, name = full_name.split("/")
     robot = load_robot(robot_name)

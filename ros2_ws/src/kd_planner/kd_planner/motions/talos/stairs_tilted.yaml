@@ -1,17 +1,17 @@
-# TALOS walking up a tilted stair with low friction (thesis Sec. 3.4.1.2, Fig. 12), mu = 0.35.
-# The middle tread is rolled by 0.4 rad (23 deg) > atan(0.35) > atan(0.25): while the robot stands
-# only on it (from the left foot leaving the ground to the right foot reaching the top, 2 s
-# nominal), the net contact force must lean sideways and the CoM accelerates laterally.
-# Solvable with fixed or free timings.
+# TALOS walking up a tilted stair (thesis Sec. 3.4.1.2, Fig. 12), mu = 0.35.
+# The middle tread is rolled by 0.3 rad (17 deg), between the friction angles atan(0.25) = 14 deg and
+# atan(0.35) = 19 deg: with mu = 0.35 the robot can stand still on it, and the thesis' time-optimal plan
+# lengthens the double supports to accelerate the CoM slowly, "resembling statically stable motions".
+# stairs_tilted_low_friction walks the same tread with mu = 0.25, where it cannot.
 robot: talos
 name: stairs_tilted
-description: walk up a tilted tread (roll 0.4 rad) to a flat landing with friction 0.35
+description: walk up a tilted tread (roll 0.3 rad) to a flat landing with friction 0.35
 knots: {count: 64, dt: 0.1, dt_min: 0.04, dt_max: 0.25, fixed_duration: true}
 initial_state:
   posture: half_sitting
 terrain:
   - {name: ground, center: [-0.4, 0.0, 0.0], size: [1.2, 2.0], friction: 0.35}
-  - {name: tilted_tread, center: [0.35, 0.0, 0.15], size: [0.3, 2.0], roll: 0.4, friction: 0.35}
+  - {name: tilted_tread, center: [0.35, 0.0, 0.15], size: [0.3, 2.0], roll: 0.3, friction: 0.35}
   - {name: top, center: [1.0, 0.0, 0.3], size: [1.0, 2.0], friction: 0.35}
 contacts:
   right_sole:
