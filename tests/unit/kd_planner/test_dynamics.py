@@ -347,6 +347,31 @@ def test_torque_limits_hold_in_the_plan() -> None:
     assert result.report.converged
 
 
+def test_torque_rows_no_contact_enters_do_not_make_the_problem_infeasible() -> None:
+    """In flight no wrench acts on the joints: an over-limit [M qdd + N]^a there is the kinematics'."""
+    robot = load_robot("solo12")
+    spec = spec_from(JUMP)
+    q = np.tile(spec.q0, (spec.knots + 1, 1))
+    v = np.zeros((spec.knots + 1, robot.nv))
+    rows = build_torque_limit_rows(robot, q, v, v, FEET, scale=0.5)
+    flight = [
+        k
+        for k in range(1, spec.knots + 1)
+        if all(abs(k * spec.dt - 0.5 * (p.t_start + p.t_end)) > 0.5 * (p.t_end - p.t_start) + spec.dt
+               for p in spec.contact_plan.phases)
+    ]  # fmt: skip
+    assert flight, "the jump has knots with every foot off the ground"
+    bias = rows.bias.copy()
+    bias[flight, 0] = 3.0 * rows.tau_max[0]
+    result = solve_dynamics(spec, robot, torque_limits=dataclasses.replace(rows, bias=bias))
+    assert result.report.converged
+    traj = result.trajectory
+    moments = np.cross(traj.cops - traj.effector_positions, traj.forces) + traj.torques
+    tau = dataclasses.replace(rows, bias=bias).joint_torques(traj.forces, moments)
+    stance = [k for k in range(1, spec.knots + 1) if k not in flight and np.any(traj.contact_active[k])]
+    assert np.all(np.abs(tau[stance]) <= rows.tau_max + 1e-4)  # the rows forces enter still hold
+
+
 # ---------------------------------------------------------------- bad input, limits
 
 

@@ -587,8 +587,18 @@ class DynamicsProblem:
             tcols = np.broadcast_to(self.tau[:, None], (fp.size, nj))
             expr = expr + Affine(trows.ravel(), tcols.ravel(), dtau_dt.ravel(), np.zeros(self.N * nj))
         tau = expr + Affine.constant(const.ravel())
-        hi = Affine.constant(np.tile(lim.tau_max, self.N)) - tau
-        lo = tau - Affine.constant(np.tile(lim.tau_min, self.N))
+        tau_max, tau_min = np.tile(lim.tau_max, self.N), np.tile(lim.tau_min, self.N)
+        # A row no active contact wrench enters (a joint of a swinging limb, every joint in flight) is
+        # the constant [M qdd + N]^a of the kinematic trajectory: no force can change it, so a limit it
+        # breaks would only make (4) infeasible. Its bounds are widened to its value; the loop's
+        # full-limit check (kinodynamic._torque_excess) still reports such an excess.
+        coupling = np.zeros(tau.size)
+        np.add.at(coupling, tau.rows, np.abs(tau.vals))
+        free = coupling == 0.0
+        tau_max[free] = np.maximum(tau_max[free], tau.const[free])
+        tau_min[free] = np.minimum(tau_min[free], tau.const[free])
+        hi = Affine.constant(tau_max) - tau
+        lo = tau - Affine.constant(tau_min)
         return Affine.stack([hi, lo])
 
     # ------------------------------------------------------------------ costs
