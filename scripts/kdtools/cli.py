@@ -65,18 +65,20 @@ def _names_and_types(args: argparse.Namespace, kind: str) -> list[tuple[str, lis
         return result
 
 
-@command("services")
-def cmd_services(args: argparse.Namespace) -> int:
-    for name, types in _names_and_types(args, "services"):
+def _print_names_and_types(args: argparse.Namespace, kind: str) -> int:
+    for name, types in _names_and_types(args, kind):
         print(f"{name} [{', '.join(types)}]")
     return 0
+
+
+@command("services")
+def cmd_services(args: argparse.Namespace) -> int:
+    return _print_names_and_types(args, "services")
 
 
 @command("topics")
 def cmd_topics(args: argparse.Namespace) -> int:
-    for name, types in _names_and_types(args, "topics"):
-        print(f"{name} [{', '.join(types)}]")
-    return 0
+    return _print_names_and_types(args, "topics")
 
 
 def _type_of(c: Any, name: str, kind: str, timeout_sec: float = 5.0) -> str:

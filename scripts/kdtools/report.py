@@ -144,6 +144,13 @@ def plot_report(plan: MotionPlan, run: MeasuredRun, plan_start: float, out_dir: 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    def save(fig: Any, file_name: str) -> Path:
+        fig.tight_layout()
+        path = out_dir / file_name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        return path
+
     files = []
     t_run = run.t - plan_start
     for name, label, unit in (("com", "CoM", "m"), ("lmom", "linear momentum", "kg m/s"),
@@ -157,11 +164,7 @@ def plot_report(plan: MotionPlan, run: MeasuredRun, plan_start: float, out_dir: 
         axes[0].legend(loc="best")
         axes[0].set_title(f"{label}: plan vs execution")
         axes[-1].set_xlabel("plan time [s]")
-        fig.tight_layout()
-        path = out_dir / f"{name}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        files.append(path)
+        files.append(save(fig, f"{name}.png"))
     fig, axes = plt.subplots(len(plan.effectors), 1, figsize=(8, 1.8 * len(plan.effectors) + 1), sharex=True)
     axes = np.atleast_1d(axes)
     t_contact = run.contact_t - plan_start
@@ -174,11 +177,7 @@ def plot_report(plan: MotionPlan, run: MeasuredRun, plan_start: float, out_dir: 
     axes[0].legend(loc="best")
     axes[0].set_title("normal contact forces")
     axes[-1].set_xlabel("plan time [s]")
-    fig.tight_layout()
-    path = out_dir / "contact_forces.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    files.append(path)
+    files.append(save(fig, "contact_forces.png"))
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     for e in range(len(plan.effectors)):
         ax1.fill_between(
@@ -191,11 +190,7 @@ def plot_report(plan: MotionPlan, run: MeasuredRun, plan_start: float, out_dir: 
     ax2.set_xlabel("plan time [s]")
     ax2.set_title("optimized timesteps")
     ax2.grid(alpha=0.3)
-    fig.tight_layout()
-    path = out_dir / "activations_timesteps.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    files.append(path)
+    files.append(save(fig, "activations_timesteps.png"))
     return files
 
 
