@@ -74,3 +74,18 @@ def test_shipped_scenario_plans() -> None:
         "node_limit",
         "time_limit",
     )
+
+
+@pytest.mark.parametrize("field", ["motion", "scenario"])
+def test_name_and_text_together_or_oversized_text_name_the_fields(field: str) -> None:
+    robot = load_robot("solo12")
+    call = requests.resolve_motion if field == "motion" else requests.plan_contacts
+    with pytest.raises(InvalidMotion) as info:
+        call(robot, "some_name", "robot: solo12")
+    assert str(info.value) == f"fields '{field}' and '{field}_yaml': give one of them, not both"
+    too_long = "#" * (requests.MAX_REQUEST_TEXT + 1)
+    with pytest.raises(InvalidMotion) as info:
+        call(robot, "", too_long)
+    assert str(info.value) == (
+        f"field '{field}_yaml': {len(too_long)} characters, at most {requests.MAX_REQUEST_TEXT}"
+    )

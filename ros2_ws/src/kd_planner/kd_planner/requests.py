@@ -26,12 +26,19 @@ def resolve_robot(name: str, default: str) -> RobotModel:
         raise UnknownRobot(f"field 'robot': unknown robot {chosen!r}; valid robots: {robot_names()}") from exc
 
 
+def _check_name_or_text(field: str, name: str, text: str) -> None:
+    """A request names a shipped file in ``field`` or carries its text in ``<field>_yaml``, not both."""
+    if name and text:
+        raise InvalidMotion(f"fields '{field}' and '{field}_yaml': give one of them, not both")
+    if len(text) > MAX_REQUEST_TEXT:
+        raise InvalidMotion(f"field '{field}_yaml': {len(text)} characters, at most {MAX_REQUEST_TEXT}")
+
+
 def resolve_motion(robot: RobotModel, motion: str, motion_yaml: str) -> Any:
     """The MotionSpec named by ``motion`` (a shipped file) or given as ``motion_yaml`` text."""
     from kd_planner.motion_file import list_motions, load_motion, parse_motion
 
-    if motion and motion_yaml:
-        raise InvalidMotion("fields 'motion' and 'motion_yaml': give one of them, not both")
+    _check_name_or_text("motion", motion, motion_yaml)
     if motion:
         available = list_motions(robot.name)
         if motion not in available:
@@ -40,10 +47,6 @@ def resolve_motion(robot: RobotModel, motion: str, motion_yaml: str) -> Any:
             )
         spec = load_motion(robot.name, motion)
     elif motion_yaml:
-        if len(motion_yaml) > MAX_REQUEST_TEXT:
-            raise InvalidMotion(
-                f"field 'motion_yaml': {len(motion_yaml)} characters, at most {MAX_REQUEST_TEXT}"
-            )
         spec = parse_motion(motion_yaml, source="request.motion_yaml")
     else:
         raise InvalidMotion(
@@ -83,18 +86,13 @@ def plan_contacts(robot: RobotModel, scenario: str, scenario_yaml: str) -> Any:
     from kd_planner.contacts import list_scenarios, load_scenario, parse_scenario
     from kd_planner.contacts import plan_contacts as run
 
-    if scenario and scenario_yaml:
-        raise InvalidMotion("fields 'scenario' and 'scenario_yaml': give one of them, not both")
+    _check_name_or_text("scenario", scenario, scenario_yaml)
     if scenario:
         available = list_scenarios()
         if scenario not in available:
             raise InvalidMotion(f"field 'scenario': no scenario {scenario!r}; valid: {available}")
         problem = load_scenario(scenario)
     elif scenario_yaml:
-        if len(scenario_yaml) > MAX_REQUEST_TEXT:
-            raise InvalidMotion(
-                f"field 'scenario_yaml': {len(scenario_yaml)} characters, at most {MAX_REQUEST_TEXT}"
-            )
         problem = parse_scenario(scenario_yaml)
     else:
         raise InvalidMotion(
