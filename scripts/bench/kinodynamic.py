@@ -7,8 +7,11 @@ Writes ``{"cases": [...]}``, one case per motion with: robot, motion, knots,
 kd_iterations, dynamics_sec, kinematics_sec, total_sec, com_error_max_m,
 lmom_error_max, amom_error_max (kinematic vs dynamic, normalized by mass),
 contact_slip_max_m, joint_limit_violation_max, velocity_limit_violation_max,
-swing_error_max_m, kinematics_to_dynamics_time_ratio, status (converged |
-max_iterations | error: <message>). ``"scaling"`` re-runs Solo12 trot and Talos
+swing_error_max_m, obstacle_clearance_min_m (null without obstacles),
+joint_smoothness (S = sum_t ||a_t,joints||^2 Delta_t [rad^2/s^3], lower is
+smoother, the measure of Fig. 24), kinematics_ik/horizon/consensus_iterations,
+kinematics_to_dynamics_time_ratio, status (converged | max_iterations |
+error: <message>). ``"scaling"`` re-runs Solo12 trot and Talos
 walk with 200 timesteps over the same duration (the thesis compares the
 kinematics and dynamics times at 200 knots). ``"environment"`` records the
 BLAS thread count: the banded factorizations of problem (18) are small, and
@@ -39,6 +42,21 @@ from kd_planner.motion_file import list_motions, load_motion, motion_path, parse
 
 # Re-discretized cases for the thesis' comparison at 200 knots (Sec. 4.3.2).
 SCALING_CASES = (("solo12", "trot"), ("talos", "walk"))
+
+
+def _kinematics_figures(plan) -> dict:
+    """Quality and effort figures of the whole-body motion of a plan."""
+    import numpy as np
+
+    extra = plan.stats.extra
+    clearance = float(extra.get("obstacle_clearance_min_m", float("inf")))
+    return {
+        "obstacle_clearance_min_m": clearance if np.isfinite(clearance) else None,
+        "joint_smoothness": float(np.sum(np.sum(plan.a[1:, 6:] ** 2, axis=1) * np.diff(plan.times))),
+        "kinematics_ik_iterations": int(extra.get("kinematics_ik_iterations", 0)),
+        "kinematics_horizon_iterations": int(extra.get("kinematics_horizon_iterations", 0)),
+        "kinematics_consensus_iterations": int(extra.get("kinematics_consensus_iterations", 0)),
+    }
 
 
 def run_case(robot_name: str, motion: str, iterations: int | None) -> dict:
@@ -74,6 +92,7 @@ def run_case(robot_name: str, motion: str, iterations: int | None) -> dict:
         swing_error_max_m=s.extra["swing_error_max_m"],
         joint_limit_violation_max=s.extra["joint_limit_violation_max"],
         velocity_limit_violation_max=s.extra["velocity_limit_violation_max"],
+        **_kinematics_figures(plan),
         status=s.status,
     )
     return case
@@ -111,6 +130,7 @@ def run_scaling_case(robot_name: str, motion: str, count: int) -> dict:
         amom_error_max=s.amom_error_max,
         contact_slip_max_m=s.extra["contact_slip_max_m"],
         joint_limit_violation_max=s.extra["joint_limit_violation_max"],
+        **_kinematics_figures(plan),
         status=s.status,
     )
     return case

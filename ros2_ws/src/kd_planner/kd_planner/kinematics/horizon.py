@@ -26,12 +26,15 @@ from dataclasses import dataclass
 
 import clarabel
 import numpy as np
+import pinocchio as pin
 import scipy.sparse as sp
-from scipy.linalg import LinAlgError, solveh_banded
+from scipy.linalg import LinAlgError, lapack, solveh_banded
 
-from kd_planner.kinematics.iterative_ik import project_to_limits
-from kd_planner.kinematics.problem import KinematicProblem, evaluate_trajectory
-from kd_planner.kinematics.tasks import integrate
+from kd_planner.kinematics.linearization import Linearization, linearize, trajectory_cost
+from kd_planner.kinematics.problem import KinematicProblem
+
+# Chord corrections per sequential iteration (see ``solve_horizon``).
+HORIZON_CORRECTIONS = 3
 
 
 @dataclass(frozen=True)
@@ -44,44 +47,82 @@ class HorizonReport:
     qp_failures: int
 
 
+@dataclass
+class BandedNormalEquations:
+    """Gauss-Newton normal equations of (18a) in knot blocks (i = t - 1 indexes dq_t).
+
+    Attributes:
+        diag: (T, nv, nv) H_{i,i} (damping included); sub1: (T, nv, nv) H_{i,i-1};
+        sub2: (T, nv, nv) H_{i,i-2} (zero where the knot does not exist); g: (T, nv).
+        cost: the cost at the linearization point.
+    """
+
+    diag: np.ndarray
+    sub1: np.ndarray
+    sub2: np.ndarray
+    g: np.ndarray
+    cost: float
+
+    def matvec(self, x: np.ndarray) -> np.ndarray:
+        """H x for x (T, nv)."""
+        y = np.einsum("kij,kj->ki", self.diag, x)
+        y[1:] += np.einsum("kij,kj->ki", self.sub1[1:], x[:-1])
+        y[:-1] += np.einsum("kji,kj->ki", self.sub1[1:], x[1:])
+        y[2:] += np.einsum("kij,kj->ki", self.sub2[2:], x[:-2])
+        y[:-2] += np.einsum("kji,kj->ki", self.sub2[2:], x[2:])
+        return y
+
+    def to_sparse(self) -> sp.csc_matrix:
+        t_count, nv, _ = self.diag.shape
+        rows, cols, vals = [], [], []
+        local_r, local_c = np.meshgrid(np.arange(nv), np.arange(nv), indexing="ij")
+        for shift, blocks in ((0, self.diag), (1, self.sub1), (2, self.sub2)):
+            for i in range(shift, t_count):
+                r0, c0 = i * nv, (i - shift) * nv
+                rows.append((r0 + local_r).ravel())
+                cols.append((c0 + local_c).ravel())
+                vals.append(blocks[i].ravel())
+                if shift:
+                    rows.append((c0 + local_c).ravel())
+                    cols.append((r0 + local_r).ravel())
+                    vals.append(blocks[i].ravel())
+        n = t_count * nv
+        H = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+        H = H.tocsc()
+        H.eliminate_zeros()
+        return H
+
+
+def normal_equations(lin: Linearization, nv: int, damping: float) -> BandedNormalEquations:
+    """J^T J + damping I and J^T rho of a linearization of knots 1 ... N-1 (``linearize``)."""
+    assert lin.J0 is not None and lin.J1 is not None and lin.J2 is not None
+    J0, J1, J2, r = lin.J0, lin.J1, lin.J2, lin.residual
+    m1 = J1.shape[1]
+    J0T = J0.transpose(0, 2, 1)
+    J1T = J1.transpose(0, 2, 1)
+    J2T = J2.transpose(0, 2, 1)
+    diag = J0T @ J0
+    diag[:-1] += J1T[1:] @ J1[1:]
+    diag[:-2] += J2T[2:] @ J2[2:]
+    diag += damping * np.eye(nv)
+    sub1 = J0T[:, :, -m1:] @ J1
+    sub1[:-1] += J1T[1:, :, -nv:] @ J2[1:]
+    sub2 = J0T[:, :, -nv:] @ J2
+    return BandedNormalEquations(diag, sub1, sub2, _gradient(lin, r), float(np.sum(lin.cost)))
+
+
 def build_horizon_qp(
     problem: KinematicProblem, q: np.ndarray
 ) -> tuple[sp.csc_matrix, np.ndarray, sp.csc_matrix, np.ndarray, np.ndarray, float]:
     """Linearize (18) at q: returns (H, g, C, l, u, cost) for min 1/2 x^T H x + g^T x, l <= C x <= u.
 
-    The variable x stacks dq_1 ... dq_{N-1} (each nv).
+    The variable x stacks dq_1 ... dq_{N-1} (each nv). (Inspection form; the
+    solver works on the ``BandedNormalEquations`` directly.)
     """
-    s = problem.settings
-    n = problem.num_knots
-    nv = problem.nv
-    nx = (n - 1) * nv
-    rows: list[np.ndarray] = []
-    cols: list[np.ndarray] = []
-    vals: list[np.ndarray] = []
-    residuals: list[np.ndarray] = []
-    offset = 0
-    cost = 0.0
-    for t in range(1, n):
-        v_t = problem.velocity(q[t - 1], q[t], t)
-        kin = problem.evaluator.evaluate(q[t], v_t)
-        for b in problem.blocks(t, q, kin):
-            m = b.residual.shape[0]
-            residuals.append(b.residual)
-            cost += float(b.residual @ b.residual)
-            for knot, J in b.jacobians.items():
-                r_idx, c_idx = np.nonzero(J)
-                rows.append(r_idx + offset)
-                cols.append(c_idx + (knot - 1) * nv)
-                vals.append(J[r_idx, c_idx])
-            offset += m
-    J_all = sp.csc_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(offset, nx)
-    )
-    r_all = np.concatenate(residuals)
-    H = (J_all.T @ J_all + s.damping * sp.identity(nx, format="csc")).tocsc()
-    g = J_all.T @ r_all
+    lin = linearize(problem, q, np.arange(1, problem.num_knots))
+    ne = normal_equations(lin, problem.nv, problem.settings.damping)
     C, lower, upper = _constraints(problem, q)
-    return H, g, C, lower, upper, cost
+    return ne.to_sparse(), ne.g.ravel(), C, lower, upper, ne.cost
 
 
 def _constraints(problem: KinematicProblem, q: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
@@ -220,16 +261,174 @@ def solve_sparse_qp(
     return x, ok
 
 
+def _band_storage(diag: np.ndarray, sub1: np.ndarray, sub2: np.ndarray) -> np.ndarray:
+    """LAPACK upper band storage ab[kd + i - j, j] = H[i, j] (kd = 3 nv - 1) of the block matrix."""
+    t_count, nv, _ = diag.shape
+    kd = 3 * nv - 1
+    # Column block i holds rows of blocks i-2, i-1, i: U_i = [H_{i-2,i}; H_{i-1,i}; H_{i,i}].
+    U = np.concatenate([sub2.transpose(0, 2, 1), sub1.transpose(0, 2, 1), diag], axis=1)
+    rr, cc = np.meshgrid(np.arange(3 * nv), np.arange(nv), indexing="ij")
+    keep = rr - cc <= 2 * nv
+    ab = np.zeros((kd + 1, t_count, nv))
+    ab[(nv - 1 + rr - cc)[keep], :, cc[keep]] = U[:, keep].T
+    return ab.reshape(kd + 1, t_count * nv)
+
+
+@dataclass
+class BoxQpSolution:
+    """Solution of ``solve_banded_box_qp`` and the Cholesky factor of its reduced system.
+
+    ``factor`` is the LAPACK band Cholesky factor of H with the rows and columns
+    of the fixed variables replaced by the identity; ``solve_reduced`` applies
+    its inverse with the fixed variables held at zero (used by the corrections
+    of ``solve_horizon``).
+    """
+
+    x: np.ndarray
+    at_lower: np.ndarray
+    at_upper: np.ndarray
+    factor: np.ndarray
+
+    @property
+    def fixed(self) -> np.ndarray:
+        return self.at_lower | self.at_upper
+
+    def solve_reduced(self, rhs: np.ndarray) -> np.ndarray | None:
+        """x with x = 0 on the fixed variables and H_ff x_f = rhs_f, or None if it fails."""
+        fixed = self.fixed
+        out, info = lapack.dpbtrs(self.factor, np.where(fixed, 0.0, rhs).ravel(), lower=0)
+        if info != 0 or not np.all(np.isfinite(out)):
+            return None
+        return np.where(fixed, 0.0, out.reshape(rhs.shape))
+
+
+def solve_banded_box_qp(
+    ne: BandedNormalEquations,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    active_lower: np.ndarray | None = None,
+    active_upper: np.ndarray | None = None,
+    max_rounds: int = 12,
+) -> BoxQpSolution | None:
+    """min 1/2 x^T H x + g^T x s.t. lo <= x <= hi (all (T, nv)), H block banded.
+
+    Primal active-set method: the fixed variables are eliminated by replacing
+    their rows and columns of H with the identity (which keeps the band, so
+    every round is one banded Cholesky), the violated bounds are added, the
+    bounds whose multiplier has the wrong sign are released, until nothing
+    changes. ``active_lower``/``active_upper`` warm-start the active set (the
+    previous sequential iteration's). Returns None when it does not settle or
+    the factorization fails.
+    """
+    at_lower = np.zeros(lo.shape, dtype=bool) if active_lower is None else active_lower & np.isfinite(lo)
+    at_upper = np.zeros(hi.shape, dtype=bool) if active_upper is None else active_upper & np.isfinite(hi)
+    at_upper &= ~at_lower
+    nv = lo.shape[1]
+    eye = np.eye(nv, dtype=bool)
+    for _ in range(max_rounds):
+        fixed = at_lower | at_upper
+        x_fixed = np.where(at_lower, lo, np.where(at_upper, hi, 0.0))
+        if np.any(fixed):
+            free = (~fixed).astype(float)
+            diag = ne.diag * free[:, :, None] * free[:, None, :]
+            diag[:, eye] += fixed
+            sub1 = ne.sub1.copy()
+            sub1[1:] *= free[1:, :, None] * free[:-1, None, :]
+            sub2 = ne.sub2.copy()
+            sub2[2:] *= free[2:, :, None] * free[:-2, None, :]
+            rhs = np.where(fixed, x_fixed, -(ne.g + ne.matvec(x_fixed)))
+        else:
+            diag, sub1, sub2 = ne.diag, ne.sub1, ne.sub2
+            rhs = -ne.g
+        factor, info = lapack.dpbtrf(_band_storage(diag, sub1, sub2), lower=0)
+        if info != 0:
+            return None
+        x, info = lapack.dpbtrs(factor, rhs.ravel(), lower=0)
+        if info != 0 or not np.all(np.isfinite(x)):
+            return None
+        x = np.where(fixed, x_fixed, x.reshape(lo.shape))
+        grad = ne.matvec(x) + ne.g
+        release_lower = at_lower & (grad < -1e-9)
+        release_upper = at_upper & (grad > 1e-9)
+        new_lower = ~fixed & (x < lo - 1e-12)
+        new_upper = ~fixed & (x > hi + 1e-12)
+        if not (release_lower.any() or release_upper.any() or new_lower.any() or new_upper.any()):
+            return BoxQpSolution(x, at_lower, at_upper, factor)
+        at_lower = (at_lower & ~release_lower) | new_lower
+        at_upper = (at_upper & ~release_upper) | new_upper
+    return None
+
+
+def _clarabel_qp(
+    H: sp.csc_matrix, g: np.ndarray, C: sp.csc_matrix, lower: np.ndarray, upper: np.ndarray
+) -> tuple[np.ndarray, bool]:
+    n = H.shape[0]
+    P = sp.triu(H, format="csc")
+    A = sp.vstack([C, -C]).tocsc()
+    b = np.concatenate([upper, -lower])
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.max_iter = 100
+    solver = clarabel.DefaultSolver(
+        P, np.asarray(g, dtype=float), A, b, [clarabel.NonnegativeConeT(A.shape[0])], settings
+    )
+    solution = solver.solve()
+    ok = str(solution.status) in ("Solved", "AlmostSolved")
+    x = np.array(solution.x) if len(solution.x) == n else np.zeros(n)
+    if not np.all(np.isfinite(x)):
+        return np.zeros(n), False
+    return x, ok
+
+
+def _bounds(
+    problem: KinematicProblem, q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per-variable bounds (18f) (T, nv) and the joint-speed row bounds (T, nj) of dq_t - dq_{t-1}."""
+    robot = problem.robot
+    nv = problem.nv
+    qj = q[1:, 7:]
+    t_count = qj.shape[0]
+    lo = np.full((t_count, nv), -np.inf)
+    hi = np.full((t_count, nv), np.inf)
+    lo[:, 6:] = np.minimum(robot.q_lower - qj, 0.0)
+    hi[:, 6:] = np.maximum(robot.q_upper - qj, 0.0)
+    vlim = problem.settings.velocity_limit_scale * robot.v_max[None, :] * problem.dts[:, None]
+    dj = q[1:, 7:] - q[:-1, 7:]
+    return lo, hi, np.minimum(-vlim - dj, 0.0), np.maximum(vlim - dj, 0.0)
+
+
 def apply_step(problem: KinematicProblem, q: np.ndarray, x: np.ndarray, alpha: float) -> np.ndarray:
     nv = problem.nv
+    model = problem.robot.model
     out = q.copy()
     for t in range(1, problem.num_knots):
-        out[t] = project_to_limits(problem, integrate(problem.robot, q[t], alpha * x[(t - 1) * nv : t * nv]))
+        out[t] = pin.integrate(model, q[t], alpha * x[(t - 1) * nv : t * nv])
+    out[1:, 7:] = np.clip(out[1:, 7:], problem.robot.q_lower, problem.robot.q_upper)
     return out
 
 
+def _speed_ok(x: np.ndarray, vlo: np.ndarray, vhi: np.ndarray) -> bool:
+    """Joint-speed rows of (18): vlo <= dq_t,j - dq_{t-1},j <= vhi (x (T, nv), dq_0 = 0)."""
+    speed = x[:, 6:].copy()
+    speed[1:] -= x[:-1, 6:]
+    return bool(np.all(speed <= vhi + 1e-9) and np.all(speed >= vlo - 1e-9))
+
+
 def solve_horizon(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray, HorizonReport]:
-    """Problem (18) from the trajectory q (N, nq); returns the improved q and the report."""
+    """Problem (18) from the trajectory q (N, nq); returns the improved q and the report.
+
+    Each sequential iteration linearizes at q, solves the QP for the step x and
+    then refines it with up to ``HORIZON_CORRECTIONS`` chord corrections: with
+    the residuals rho(q (+) x) at the trial point and the same Jacobians and
+    factorization, x <- x + c with (J^T J + lambda I) c = -(J^T rho(q (+) x) + lambda x)
+    on the free variables. The large contact and CoM weights make the plain
+    Gauss-Newton step overshoot (its second-order effect on the stance feet);
+    the corrections pull the trial point back onto the linearized constraints at
+    the cost of one residual evaluation and one banded back-substitution each.
+    A correction is kept only if it lowers the true cost and keeps the joint
+    speed rows; if the refined step does not decrease the cost, the step is
+    backtracked (alpha in {1/2, 1/4}) and finally the damping raised.
+    """
     s = problem.settings
     damping_scale = 1.0
     cost0 = None
@@ -238,23 +437,64 @@ def solve_horizon(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray,
     cost = np.inf
     if problem.num_knots < 2:
         return q, HorizonReport(0, 0.0, 0.0, 0)
+    knots = np.arange(1, problem.num_knots)
+    nv = problem.nv
+    active_lower: np.ndarray | None = None
+    active_upper: np.ndarray | None = None
     for _ in range(s.horizon_max_iterations):
-        H, g, C, lower, upper, cost = build_horizon_qp(problem, q)
+        lin = linearize(problem, q, knots)
+        damping = damping_scale * s.damping
+        ne = normal_equations(lin, nv, damping)
+        cost = ne.cost
         if cost0 is None:
             cost0 = cost
-        if damping_scale != 1.0:
-            H = (H + (damping_scale - 1.0) * s.damping * sp.identity(H.shape[0], format="csc")).tocsc()
-        x, ok = solve_sparse_qp(H, g, C, lower, upper)
+        lo, hi, vlo, vhi = _bounds(problem, q)
+        solved = solve_banded_box_qp(ne, lo, hi, active_lower, active_upper)
+        x: np.ndarray | None = None
+        ok = False
+        if solved is not None:
+            active_lower, active_upper = solved.at_lower, solved.at_upper
+            if not s.enforce_velocity_limits or _speed_ok(solved.x, vlo, vhi):
+                x, ok = solved.x, True
+        if x is None:
+            # General rows (joint-speed limits) active: sparse interior point.
+            solved = None
+            active_lower = active_upper = None
+            C, lower, upper = _constraints(problem, q)
+            x_flat, ok = _clarabel_qp(ne.to_sparse(), ne.g.ravel(), C, lower, upper)
+            x = x_flat.reshape(-1, nv)
         if not ok:
             failures += 1
         iterations += 1
-        accepted = False
-        for alpha in (1.0, 0.5, 0.25):
-            candidate = apply_step(problem, q, x, alpha)
-            _, new_cost = evaluate_trajectory(problem, candidate, derivatives=False)
-            if new_cost < cost:
-                accepted = True
+        step = x
+        candidate = apply_step(problem, q, step.ravel(), 1.0)
+        trial = linearize(problem, candidate, knots, derivatives=False)
+        new_cost = float(np.sum(trial.cost))
+        for _c in range(HORIZON_CORRECTIONS if solved is not None else 0):
+            assert solved is not None
+            dc = solved.solve_reduced(-(_gradient(lin, trial.residual) + damping * step))
+            if dc is None:
                 break
+            corrected = step + dc
+            if s.enforce_velocity_limits and not _speed_ok(corrected, vlo, vhi):
+                break
+            cand = apply_step(problem, q, corrected.ravel(), 1.0)
+            tr = linearize(problem, cand, knots, derivatives=False)
+            c_cost = float(np.sum(tr.cost))
+            if not c_cost < new_cost:
+                break
+            improvement = (new_cost - c_cost) / max(new_cost, 1e-12)
+            step, candidate, trial, new_cost = corrected, cand, tr, c_cost
+            if improvement < 0.1 * s.horizon_tolerance:
+                break
+        accepted = new_cost < cost
+        if not accepted:
+            for alpha in (0.5, 0.25):
+                candidate = apply_step(problem, q, x.ravel(), alpha)
+                new_cost = trajectory_cost(problem, candidate)
+                if new_cost < cost:
+                    accepted = True
+                    break
         if not accepted:
             damping_scale *= 1e3
             continue
@@ -263,3 +503,14 @@ def solve_horizon(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray,
         if decrease < s.horizon_tolerance:
             break
     return q, HorizonReport(iterations, float(cost0 or 0.0), float(cost), failures)
+
+
+def _gradient(lin: Linearization, residual: np.ndarray) -> np.ndarray:
+    """J^T residual (T, nv) with the Jacobians of ``lin`` (knots 1 ... N-1)."""
+    assert lin.J0 is not None and lin.J1 is not None and lin.J2 is not None
+    m1 = lin.J1.shape[1]
+    nv = lin.J2.shape[1]
+    g = np.einsum("kji,kj->ki", lin.J0, residual)
+    g[:-1] += np.einsum("kji,kj->ki", lin.J1[1:], residual[1:, -m1:])
+    g[:-2] += np.einsum("kji,kj->ki", lin.J2[2:], residual[2:, -nv:])
+    return g

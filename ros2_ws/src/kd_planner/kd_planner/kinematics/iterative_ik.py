@@ -20,10 +20,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 import proxsuite
 
+from kd_planner.kinematics.linearization import linearize_knot
 from kd_planner.kinematics.problem import KinematicProblem
-from kd_planner.kinematics.tasks import integrate
 
 
 @dataclass(frozen=True)
@@ -34,22 +35,96 @@ class IterativeIkReport:
     qp_failures: int
 
 
+class KnotQpSolver:
+    """min 1/2 x^T H x + g^T x, lower <= x[n_base:] <= upper, for one problem size.
+
+    A primal active-set method on the bounds (a few small Cholesky solves; the
+    active set of the previous call, e.g. joints resting on a limit, is the
+    first guess) gives the exact solution when it settles, which is the common
+    case; otherwise one proxsuite dense QP, created once and updated with the new
+    data (``QP.update``) afterwards.
+    """
+
+    def __init__(self, n: int, n_base: int = 6) -> None:
+        self.n = n
+        self.n_base = n_base
+        n_in = n - n_base
+        self.C = np.zeros((n_in, n))
+        self.C[:, n_base:] = np.eye(n_in)
+        self._qp: proxsuite.proxqp.dense.QP | None = None
+        self._at_lower = np.zeros(n, dtype=bool)
+        self._at_upper = np.zeros(n, dtype=bool)
+
+    def _proxsuite(
+        self, H: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> tuple[np.ndarray, bool]:
+        if self._qp is None:
+            qp = proxsuite.proxqp.dense.QP(self.n, 0, self.n - self.n_base)
+            qp.settings.eps_abs = 1e-9
+            qp.settings.eps_rel = 0.0
+            qp.settings.verbose = False
+            qp.init(H, g, None, None, self.C, lower, upper)
+            self._qp = qp
+        else:
+            self._qp.update(H=H, g=g, l=lower, u=upper, update_preconditioner=True)
+        self._qp.solve()
+        ok = self._qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+        return np.array(self._qp.results.x), bool(ok)
+
+    def solve(
+        self, H: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    ) -> tuple[np.ndarray, bool]:
+        x = self._active_set(H, g, lower, upper)
+        if x is not None:
+            return x, True
+        return self._proxsuite(H, g, lower, upper)
+
+    def _active_set(
+        self, H: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray, max_rounds: int = 10
+    ) -> np.ndarray | None:
+        """Primal active-set method on the bounds (exact at its fixed point), warm-started with the
+        previous call's active set; None when it does not settle (then proxsuite decides)."""
+        nb = self.n_base
+        lo = np.concatenate([np.full(nb, -np.inf), lower])
+        hi = np.concatenate([np.full(nb, np.inf), upper])
+        at_lower = self._at_lower & np.isfinite(lo)
+        at_upper = self._at_upper & np.isfinite(hi) & ~at_lower
+        for _ in range(max_rounds):
+            fixed = at_lower | at_upper
+            x_fixed = np.where(at_lower, lo, np.where(at_upper, hi, 0.0))
+            free = ~fixed
+            if np.any(fixed):
+                # Eliminate the fixed variables: identity rows/columns, their values in the rhs.
+                mask = free.astype(float)
+                Hm = H * mask[:, None] * mask[None, :] + np.diag(fixed.astype(float))
+                rhs = np.where(fixed, x_fixed, -(g + H @ x_fixed))
+            else:
+                Hm, rhs = H, -g
+            try:
+                x = np.linalg.solve(Hm, rhs)
+            except np.linalg.LinAlgError:
+                return None
+            if not np.all(np.isfinite(x)):
+                return None
+            x = np.where(fixed, x_fixed, x)
+            grad = H @ x + g
+            release_lower = at_lower & (grad < -1e-9)
+            release_upper = at_upper & (grad > 1e-9)
+            new_lower = free & (x < lo)
+            new_upper = free & (x > hi)
+            if not (release_lower.any() or release_upper.any() or new_lower.any() or new_upper.any()):
+                self._at_lower, self._at_upper = at_lower, at_upper
+                return x
+            at_lower = (at_lower & ~release_lower) | new_lower
+            at_upper = (at_upper & ~release_upper) | new_upper
+        return None
+
+
 def solve_knot_qp(
     H: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray, n_base: int = 6
 ) -> tuple[np.ndarray, bool]:
-    """min 1/2 x^T H x + g^T x, lower <= x[n_base:] <= upper (proxsuite dense)."""
-    n = H.shape[0]
-    n_in = n - n_base
-    C = np.zeros((n_in, n))
-    C[:, n_base:] = np.eye(n_in)
-    qp = proxsuite.proxqp.dense.QP(n, 0, n_in)
-    qp.settings.eps_abs = 1e-9
-    qp.settings.eps_rel = 0.0
-    qp.settings.verbose = False
-    qp.init(H, g, None, None, C, lower, upper)
-    qp.solve()
-    ok = qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
-    return np.array(qp.results.x), bool(ok)
+    """min 1/2 x^T H x + g^T x, lower <= x[n_base:] <= upper (see ``KnotQpSolver``)."""
+    return KnotQpSolver(H.shape[0], n_base).solve(H, g, lower, upper)
 
 
 def project_to_limits(problem: KinematicProblem, q: np.ndarray) -> np.ndarray:
@@ -71,48 +146,41 @@ def solve_iterative_ik(
     s = problem.settings
     n = problem.num_knots
     nv = problem.nv
+    model = problem.robot.model
     q = np.zeros((n, problem.robot.nq))
     q[0] = problem.q0
     iterations = np.zeros(n, dtype=int)
     failures = 0
     v_prev = problem.v0
+    damping = s.damping * np.eye(nv)
+    qp = KnotQpSolver(nv)
     for t in range(1, n):
         if q_init is not None:
             q[t] = q_init[t]
         else:
-            q[t] = integrate(problem.robot, q[t - 1], v_prev * problem.dts[t - 1])
+            q[t] = pin.integrate(model, q[t - 1], v_prev * problem.dts[t - 1])
         q[t] = project_to_limits(problem, q[t])
         vlim = problem.velocity_limit(t) if s.enforce_velocity_limits else None
         previous_cost = np.inf
         for k in range(s.ik_max_iterations):
-            v_t = problem.velocity(q[t - 1], q[t], t)
-            kin = problem.evaluator.evaluate(q[t], v_t)
-            blocks = problem.blocks(t, q, kin)
-            H = s.damping * np.eye(nv)
-            g = np.zeros(nv)
-            cost = 0.0
-            for b in blocks:
-                J = b.jacobians.get(t)
-                cost += float(b.residual @ b.residual)
-                if J is None:
-                    continue
-                H += J.T @ J
-                g += J.T @ b.residual
+            r, J, cost = linearize_knot(problem, q, t)
             # Stop when the cost no longer decreases. The last step is kept even if it went
             # slightly uphill: undoing it measurably hurt the following knots (Talos stairs_up).
             if previous_cost - cost < 1e-10 * max(cost, 1e-12) and k > 0:
                 iterations[t] = k
                 break
             previous_cost = cost
+            H = J.T @ J + damping
+            g = J.T @ r
             lower, upper = problem.joint_bounds(q, t)
             if vlim is not None:
                 dj = q[t, 7:] - q[t - 1, 7:]
                 lower = np.maximum(lower, np.minimum(-vlim - dj, 0.0))
                 upper = np.minimum(upper, np.maximum(vlim - dj, 0.0))
-            dq, ok = solve_knot_qp(H, g, lower, upper)
+            dq, ok = qp.solve(H, g, lower, upper)
             if not ok:
                 failures += 1
-            q[t] = project_to_limits(problem, integrate(problem.robot, q[t], dq))
+            q[t] = project_to_limits(problem, pin.integrate(model, q[t], dq))
             iterations[t] = k + 1
             if np.max(np.abs(dq)) < s.ik_tolerance:
                 break

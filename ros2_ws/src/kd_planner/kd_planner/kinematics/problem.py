@@ -86,6 +86,7 @@ class KinematicProblem:
     consensus_positions: np.ndarray | None = None
     consensus_mask: np.ndarray | None = None
     _reference_rotations: np.ndarray = field(init=False, repr=False)
+    _linearization_layout: object = field(init=False, repr=False, default=None)
 
     def __post_init__(self) -> None:
         import pinocchio as pin

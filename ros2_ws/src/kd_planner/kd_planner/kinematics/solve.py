@@ -28,7 +28,8 @@ from kd_planner.dynamics.trajectory import CentroidalTrajectory
 from kd_planner.kinematics.consensus import effector_clearance, solve_consensus
 from kd_planner.kinematics.horizon import solve_horizon
 from kd_planner.kinematics.iterative_ik import solve_iterative_ik
-from kd_planner.kinematics.problem import KinematicProblem, evaluate_trajectory
+from kd_planner.kinematics.linearization import trajectory_cost
+from kd_planner.kinematics.problem import KinematicProblem
 from kd_planner.kinematics.result import KinematicsReport, KinematicsResult
 from kd_planner.kinematics.settings import KinematicsSettings
 from kd_planner.kinematics.swing import FREE, STANCE, SWING, build_effector_references
@@ -270,7 +271,7 @@ def solve_kinematics(
     if check_reach:
         positions, _ = _forward(problem, q)
         _check_reachability(problem, positions, 3.0 * settings.reach_tolerance_m)
-    _, cost_ik = evaluate_trajectory(problem, q, derivatives=False)
+    cost_ik = trajectory_cost(problem, q)
     horizon_iterations = 0
     failures = ik_report.qp_failures
 
@@ -292,7 +293,7 @@ def solve_kinematics(
     if settings.obstacles:
         q, creport = solve_consensus(problem, q, radii, whole_body, lambda qq: _forward(problem, qq)[0])
         consensus_iterations = creport.iterations
-    _, cost_final = evaluate_trajectory(problem, q, derivatives=False)
+    cost_final = trajectory_cost(problem, q)
     result = _finish(problem, q, radii, ik_report.iterations, horizon_iterations, consensus_iterations,
                      failures, cost_ik, cost_final, start)  # fmt: skip
     if check_reach:
