@@ -48,6 +48,31 @@ def set_references(hid, robot, q, rng, momentum_scale=0.2):
     hid.posture.set_reference(q[7:] + rng.normal(0, 0.02, n), np.zeros(n), rng.normal(0, 0.1, n))
 
 
+def make_hid(name, seed=0, settings=None, noise=None):
+    """(robot, rng, hid, state, q, v): a fresh HID and dynamics state of robot ``name``; with
+    ``noise`` = (joint, velocity) the state is updated at a random state and random references are
+    set (``random_state``, ``set_references``), else q, v are None and nothing is updated."""
+    robot = load_robot(name)
+    rng = np.random.default_rng(seed)
+    hid = HierarchicalInverseDynamics(robot, settings)
+    state = DynamicsState(robot)
+    q = v = None
+    if noise is not None:
+        q, v = random_state(robot, rng, *noise)
+        state.update(q, v)
+        set_references(hid, robot, q, rng)
+    return robot, rng, hid, state, q, v
+
+
+def hold_references(hid, q, momentum_rate=None):
+    """References that hold the configuration q: momentum rate (zero unless given), upright base,
+    posture q with zero velocity and acceleration."""
+    hid.momentum.set_reference(np.zeros(6) if momentum_rate is None else momentum_rate)
+    hid.base_orientation.set_reference(np.eye(3), np.zeros(3), np.zeros(3))
+    n = q.shape[0] - 7
+    hid.posture.set_reference(q[7:], np.zeros(n), np.zeros(n))
+
+
 def hard_violation(hid, state, contacts, solution):
     """Largest violation of every hard row, recomputed from the constraint classes."""
     layout = hid.layout_for(contacts, solution.swing)
@@ -83,10 +108,7 @@ def test_bias_terms_match_finite_differences(name):
 
 @pytest.mark.parametrize("name", ROBOTS)
 def test_rank1_holds_for_random_feasible_states(name):
-    robot = load_robot(name)
-    rng = np.random.default_rng(2)
-    hid = HierarchicalInverseDynamics(robot)
-    state = DynamicsState(robot)
+    robot, rng, hid, state, _, _ = make_hid(name, 2)
     contacts = feet_contacts(robot)
     for _ in range(10):
         q, v = random_state(robot, rng)
@@ -142,10 +164,7 @@ def independent_cascade(hid, state, contacts, swing=()):
 @pytest.mark.parametrize("name", ROBOTS)
 def test_rank2_matches_independent_lexicographic_solution(name):
     """Tolerance: 1e-5 relative on x (proxsuite eps_abs = 1e-9, condition of the KKT system)."""
-    robot = load_robot(name)
-    rng = np.random.default_rng(3)
-    hid = HierarchicalInverseDynamics(robot)
-    state = DynamicsState(robot)
+    robot, rng, hid, state, _, _ = make_hid(name, 3)
     contacts = feet_contacts(robot)
     checked = 0
     for _ in range(8):
@@ -174,10 +193,7 @@ def test_rank2_matches_independent_lexicographic_solution(name):
 
 
 def test_swing_configuration_matches_independent_solution():
-    robot = load_robot("solo12")
-    rng = np.random.default_rng(4)
-    hid = HierarchicalInverseDynamics(robot)
-    state = DynamicsState(robot)
+    robot, rng, hid, state, _, _ = make_hid("solo12", 4)
     q, v = random_state(robot, rng, 0.02, 0.05)
     state.update(q, v)
     contacts = feet_contacts(robot, ["FL_FOOT", "FR_FOOT", "HL_FOOT"])
@@ -198,13 +214,7 @@ def test_swing_configuration_matches_independent_solution():
 
 @pytest.mark.parametrize("name", ROBOTS)
 def test_no_contact_torques_reproduce_qdd_through_forward_dynamics(name):
-    robot = load_robot(name)
-    rng = np.random.default_rng(5)
-    hid = HierarchicalInverseDynamics(robot)
-    state = DynamicsState(robot)
-    q, v = random_state(robot, rng)
-    state.update(q, v)
-    set_references(hid, robot, q, rng)
+    robot, _, hid, state, q, v = make_hid(name, 5, noise=(0.05, 0.2))
     sol = hid.solve(state, ())
     assert sol.success and sol.wrenches.shape == (0,)
     tau = np.zeros(robot.nv)
@@ -218,17 +228,12 @@ def test_no_contact_torques_reproduce_qdd_through_forward_dynamics(name):
 
 @pytest.mark.parametrize("name", ROBOTS)
 def test_infeasible_momentum_rate_keeps_rank1_and_reports_saturation(name):
-    robot = load_robot(name)
-    hid = HierarchicalInverseDynamics(robot)
-    state = DynamicsState(robot)
+    robot, _, hid, state, _, _ = make_hid(name)
     q = robot.standing_configuration()
     state.update(q, np.zeros(robot.nv))
     contacts = feet_contacts(robot)
     # 3 g sideways: no friction cone with mu = 0.7 can produce it
-    hid.momentum.set_reference(np.array([3.0 * 9.81 * robot.mass, 0.0, 0.0, 0.0, 0.0, 0.0]))
-    hid.base_orientation.set_reference(np.eye(3), np.zeros(3), np.zeros(3))
-    n = robot.num_joints
-    hid.posture.set_reference(q[7:], np.zeros(n), np.zeros(n))
+    hold_references(hid, q, np.array([3.0 * 9.81 * robot.mass, 0.0, 0.0, 0.0, 0.0, 0.0]))
     sol = hid.solve(state, contacts)
     assert sol.success, sol.status
     assert sol.saturated
@@ -238,16 +243,12 @@ def test_infeasible_momentum_rate_keeps_rank1_and_reports_saturation(name):
 
 
 def test_torque_limited_stance_uses_both_levels_and_keeps_limits():
-    robot = load_robot("solo12")
     # 2 % of the actuator limits and slippery ground: the legs cannot keep the feet still
-    hid = HierarchicalInverseDynamics(robot, HidSettings(torque_limit_scale=0.02))
-    state = DynamicsState(robot)
+    robot, _, hid, state, _, _ = make_hid("solo12", settings=HidSettings(torque_limit_scale=0.02))
     q = robot.standing_configuration()
     state.update(q, np.zeros(robot.nv))
     contacts = feet_contacts(robot, friction=0.01)
-    hid.momentum.set_reference(np.zeros(6))
-    hid.base_orientation.set_reference(np.eye(3), np.zeros(3), np.zeros(3))
-    hid.posture.set_reference(q[7:], np.zeros(12), np.zeros(12))
+    hold_references(hid, q)
     sol = hid.solve(state, contacts)
     assert sol.levels == 2
     assert sol.torque_saturated and sol.saturated
@@ -304,9 +305,7 @@ def test_bad_inputs_raise_helpful_errors():
         HidSettings(regularization=0.0)
     with pytest.raises(KdError, match="friction_facets"):
         HidSettings(friction_facets=2)
-    robot = load_robot("solo12")
-    hid = HierarchicalInverseDynamics(robot)
-    state = DynamicsState(robot)
+    robot, _, hid, state, _, _ = make_hid("solo12")
     state.update(robot.standing_configuration(), np.zeros(robot.nv))
     with pytest.raises(KdError, match="not an effector"):
         hid.solve(state, (Contact("left_sole", "flat"),))
@@ -317,13 +316,7 @@ def test_bad_inputs_raise_helpful_errors():
 @pytest.mark.parametrize("name", ROBOTS)
 def test_fast_objective_matches_generic_objective(name):
     """Every task's in-place add_qp_objective equals its compute_qp_objective (tol 1e-9)."""
-    robot = load_robot(name)
-    rng = np.random.default_rng(7)
-    hid = HierarchicalInverseDynamics(robot)
-    state = DynamicsState(robot)
-    q, v = random_state(robot, rng)
-    state.update(q, v)
-    set_references(hid, robot, q, rng)
+    robot, rng, hid, state, q, v = make_hid(name, 7, noise=(0.05, 0.2))
     feet = feet_contacts(robot)
     contacts, swing = feet[:-1], (feet[-1].effector,)
     layout = hid.layout_for(contacts, swing)
@@ -336,3 +329,54 @@ def test_fast_objective_matches_generic_objective(name):
         H_ref, g_ref = task.compute_qp_objective(state, layout)
         np.testing.assert_allclose(H, H_ref, atol=1e-9, err_msg=task.name)
         np.testing.assert_allclose(g, g_ref, atol=1e-9, err_msg=task.name)
+
+
+def _shortcut_cases(robot):
+    """(contacts, swing) configurations: all feet; one foot lifted (on Solo12 the CoM then sits on
+    the diagonal of the three others: one of them is unloaded, its whole cone active); all feet with
+    a normal-force bound that binds (touch-down blend)."""
+    feet = feet_contacts(robot)
+    light = tuple(
+        Contact(c.effector, c.kind, c.rotation, c.friction, c.half_size, max_normal_force=0.1 * robot.mass)
+        for c in feet
+    )
+    return [(feet, ()), (feet[:-1], (feet[-1].effector,)), (light, ())]
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_active_set_shortcut_equals_proxsuite_solution(name):
+    """Over a smooth sequence of ticks the shortcut (KKT of the last active set) returns the optimum
+    of the fast-path QP: feasible, and its objective ½xᵀHx + gᵀx is never above the proxsuite one
+    (tol 1e-9 relative). x itself is not compared: the objective is so flat along some wrench
+    directions (weights 1e-6/m²) that proxsuite at eps_abs 1e-9 lands up to ~1 N away."""
+    robot, rng, fast, state, _, _ = make_hid(name, 8)
+    reference = HierarchicalInverseDynamics(robot, HidSettings(active_set_shortcut=False))
+    q0 = robot.standing_configuration()
+    n = robot.num_joints
+    used_with_active_rows = 0
+    for contacts, swing in _shortcut_cases(robot):
+        phase = rng.uniform(0.0, 2.0 * np.pi, n)
+        for k in range(12):
+            q = q0.copy()
+            q[7:] += 0.01 * np.sin(phase + 0.2 * k)
+            v = np.zeros(robot.nv)
+            v[6:] = 0.05 * np.cos(phase + 0.2 * k)
+            state.update(q, v)
+            for hid in (fast, reference):
+                hold_references(hid, q0)
+                hid.force.set_reference(np.zeros(hid.layout_for(contacts, swing).n_force))
+            a = fast.solve(state, contacts, swing)
+            b = reference.solve(state, contacts, swing)
+            assert a.success and b.success, (a.status, b.status)
+            assert not b.shortcut
+            xa = np.concatenate([a.qdd, a.wrenches])
+            xb = np.concatenate([b.qdd, b.wrenches])
+            problem = fast._problem(contacts, swing)
+            H, g = problem.H, problem.g
+            fa, fb = 0.5 * xa @ H @ xa + g @ xa, 0.5 * xb @ H @ xb + g @ xb
+            assert fa <= fb + 1e-9 * max(1.0, abs(fb)), (fa, fb)
+            assert hard_violation(fast, state, contacts, a) <= 1e-6
+            assert a.stance_residual <= 1e-6
+            if a.shortcut and problem.active.size:
+                used_with_active_rows += 1
+    assert used_with_active_rows >= 10, "test premise: the shortcut ran with active inequality rows"

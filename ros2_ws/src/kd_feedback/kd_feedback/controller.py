@@ -302,6 +302,10 @@ def validate_execution(plan: MotionPlan, gains: FeedbackGains | None, robot: Rob
             )
 
 
+_YZX = np.array([1, 2, 0])
+_ZXY = np.array([2, 0, 1])
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """3-vector cross product (np.cross costs ~10x more for one pair)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
@@ -317,7 +321,9 @@ def _rotation(quaternion: np.ndarray) -> np.ndarray:
 
 
 class _PlanData:
-    """Per-plan precomputation: effector velocities/accelerations at the knots, contact frames."""
+    """Per-plan precomputation: effector velocities/accelerations at the knots, contact frames,
+    and every linearly interpolated knot quantity packed in one (N, D) array, so that a sample
+    is one interpolation (plus the quaternion slerps) instead of one per field."""
 
     def __init__(self, plan: MotionPlan, robot: RobotModel, friction: float) -> None:
         self.plan = plan
@@ -333,57 +339,91 @@ class _PlanData:
         self.half_sizes = [robot.effector(e).half_size for e in plan.effectors]
         self.friction = friction
         self.surfaces = {s.name: s for s in plan.terrain.surfaces} if plan.terrain is not None else {}
-        # contact intervals per effector (same semantics as ContactPlan.is_active)
-        self.intervals = [
-            np.array([(p.t_start, p.t_end) for p in plan.contact_plan.phases_of(e)]).reshape(-1, 2)
-            for e in plan.effectors
-        ]
+        # contact intervals of all effectors stacked (same semantics as ContactPlan.is_active)
+        starts, ends, owners = [], [], []
+        for k, e in enumerate(plan.effectors):
+            for phase in plan.contact_plan.phases_of(e):
+                starts.append(phase.t_start)
+                ends.append(phase.t_end)
+                owners.append(k)
+        self._starts = np.asarray(starts, dtype=float)
+        self._ends = np.asarray(ends, dtype=float)
+        self._owners = np.asarray(owners, dtype=int)
+        self._phases = bool(plan.contact_plan.phases)
         self.flat = [k == "flat" for k in self.kinds]
-
-    def sample(self, t: float) -> PlanSample:
-        """``MotionPlan.sample(t)`` (same interpolation rules), with less Python per call."""
-        plan = self.plan
-        times = plan.times
+        self._flat_indices = [k for k, flat in enumerate(self.flat) if flat]
         n = times.shape[0]
+        e3 = (n, 3 * len(plan.effectors))
+        fields = [
+            ("com", plan.com, (3,)),
+            ("lmom", plan.lmom, (3,)),
+            ("amom", plan.amom, (3,)),
+            ("forces", plan.forces.reshape(e3), plan.forces.shape[1:]),
+            ("torques", plan.torques.reshape(e3), plan.torques.shape[1:]),
+            ("cops", plan.cops.reshape(e3), plan.cops.shape[1:]),
+            ("effector_positions", positions.reshape(e3), positions.shape[1:]),
+            ("q", plan.q, plan.q.shape[1:]),
+            ("v", plan.v, plan.v.shape[1:]),
+            ("a", plan.a, plan.a.shape[1:]),
+            ("effector_velocities", self.velocities.reshape(e3), positions.shape[1:]),
+            ("effector_accelerations", self.accelerations.reshape(e3), positions.shape[1:]),
+        ]
+        self._packed = np.ascontiguousarray(np.concatenate([f[1].reshape(n, -1) for f in fields], axis=1))
+        self._layout: list[tuple[str, slice, tuple[int, ...]]] = []
+        start = 0
+        for name, values, shape in fields:
+            width = values.reshape(n, -1).shape[1]
+            self._layout.append((name, slice(start, start + width), shape))
+            start += width
+
+    def bracket(self, t: float) -> tuple[int, float]:
+        """Knot index i and fraction s in [0, 1] of t in [times[i], times[i+1]] (clamped)."""
+        times = self.plan.times
         if t <= times[0]:
-            i, s = 0, 0.0
-        elif t >= times[-1]:
-            i, s = n - 2, 1.0
-        else:
-            i = int(np.searchsorted(times, t, side="right")) - 1
-            s = float((t - times[i]) / (times[i + 1] - times[i]))
+            return 0, 0.0
+        if t >= times[-1]:
+            return times.shape[0] - 2, 1.0
+        i = int(np.searchsorted(times, t, side="right")) - 1
+        return i, float((t - times[i]) / (times[i + 1] - times[i]))
+
+    def sample_all(self, t: float) -> tuple[PlanSample, np.ndarray, np.ndarray]:
+        """(``MotionPlan.sample(t)``, effector velocities (E, 3), accelerations (E, 3)) at t."""
+        plan = self.plan
+        i, s = self.bracket(t)
         j = i + 1
-        r = 1.0 - s
+        row = np.multiply(self._packed[i], 1.0 - s)
+        row += s * self._packed[j]
+        out = {name: row[cols].reshape(shape) for name, cols, shape in self._layout}
         orientations = plan.effector_orientations[i].copy()
-        for k, flat in enumerate(self.flat):
-            if flat:
-                orientations[k] = slerp(plan.effector_orientations[i, k], plan.effector_orientations[j, k], s)
-        if plan.contact_plan.phases:
-            active = np.array(
-                [
-                    bool(np.any((iv[:, 0] <= t) & (t <= iv[:, 1]))) if iv.size else False
-                    for iv in self.intervals
-                ]
-            )
+        for k in self._flat_indices:
+            orientations[k] = slerp(plan.effector_orientations[i, k], plan.effector_orientations[j, k], s)
+        if self._phases:
+            active = np.zeros(len(plan.effectors), dtype=bool)
+            active[self._owners[(self._starts <= t) & (t <= self._ends)]] = True
         else:
             active = plan.contact_active[i if s < 0.5 else j].copy()
-        q = r * plan.q[i] + s * plan.q[j]
+        q = out["q"]
         q[3:7] = slerp(plan.q[i, 3:7], plan.q[j, 3:7], s)
-        return PlanSample(
+        sample = PlanSample(
             t=float(t),
-            com=r * plan.com[i] + s * plan.com[j],
-            lmom=r * plan.lmom[i] + s * plan.lmom[j],
-            amom=r * plan.amom[i] + s * plan.amom[j],
-            forces=r * plan.forces[i] + s * plan.forces[j],
-            torques=r * plan.torques[i] + s * plan.torques[j],
-            cops=r * plan.cops[i] + s * plan.cops[j],
-            effector_positions=r * plan.effector_positions[i] + s * plan.effector_positions[j],
+            com=out["com"],
+            lmom=out["lmom"],
+            amom=out["amom"],
+            forces=out["forces"],
+            torques=out["torques"],
+            cops=out["cops"],
+            effector_positions=out["effector_positions"],
             effector_orientations=orientations,
             contact_active=active,
             q=q,
-            v=r * plan.v[i] + s * plan.v[j],
-            a=r * plan.a[i] + s * plan.a[j],
+            v=out["v"],
+            a=out["a"],
         )
+        return sample, out["effector_velocities"], out["effector_accelerations"]
+
+    def sample(self, t: float) -> PlanSample:
+        """``MotionPlan.sample(t)`` (same interpolation rules), with less Python per call."""
+        return self.sample_all(t)[0]
 
     def contact_frame(self, index: int, t: float, orientation: np.ndarray) -> tuple[np.ndarray, float]:
         """Contact frame rotation (column 2 = normal) and friction of effector ``index`` at t."""
@@ -500,11 +540,16 @@ class Controller:
             tau = tau - self.settings.fallback_damping * joint_velocity
         return np.clip(tau, -self.robot.tau_max, self.robot.tau_max)
 
-    def _base_jumped(self, q: np.ndarray, v: np.ndarray, t: float) -> bool:
-        """Base displacement since the last state not explained by the base velocity (trapezoid)."""
+    def _base_jumped(
+        self, q: np.ndarray, v: np.ndarray, t: float, base_velocity: np.ndarray | None = None
+    ) -> bool:
+        """Base displacement since the last state not explained by the base velocity (trapezoid);
+        ``base_velocity``: R v[:3] (world frame) when the caller has it."""
         assert self._last_base is not None
+        if base_velocity is None:
+            base_velocity = _rotation(q[3:7]) @ v[:3]
         dt = min(max(t - self._last_time, 0.0), 0.1)
-        velocity = 0.5 * (self._last_base_velocity + _rotation(q[3:7]) @ v[:3])
+        velocity = 0.5 * (self._last_base_velocity + base_velocity)
         return _norm(q[:3] - self._last_base - velocity * dt) > self.settings.jump_position
 
     def _tick(self, measured: MeasuredState) -> TickReport:
@@ -514,15 +559,17 @@ class Controller:
             raise KdError(
                 f"state has q{q.shape}, v{v.shape}; expected ({self.robot.nq},), ({self.robot.nv},)"
             )
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise KdError("state holds NaN or inf")
+        if not math.isfinite(float(q.sum()) + float(v.sum())):  # NaN and inf propagate into the sums
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                raise KdError("state holds NaN or inf")
         t = float(measured.t)
-        if self._last_base is not None and self._base_jumped(q, v, t):
+        base_velocity = _rotation(q[3:7]) @ v[:3]
+        if self._last_base is not None and self._base_jumped(q, v, t, base_velocity):
             if self.mode == "balance":
                 self._balance = None  # state jumped (e.g. reset): re-capture
                 self.last_message = "state jump detected; balance re-captured"
         self._last_base = q[:3].copy()
-        self._last_base_velocity = _rotation(q[3:7]) @ v[:3]
+        self._last_base_velocity = base_velocity
         self._last_time = t
         self.state.update(q, v)
 
@@ -608,19 +655,26 @@ class Controller:
     def _execute_references(self, tau_p: float, measured: MeasuredState):  # type: ignore[no-untyped-def]
         assert self.plan is not None and self._plan_data is not None
         plan, data, st, s = self.plan, self._plan_data, self.state, self.settings
-        sample = data.sample(tau_p)
+        sample, effector_velocities, effector_accelerations = data.sample_all(tau_p)
         n_e = len(plan.effectors)
         com, h = st.com, st.h
-        dh = np.concatenate([com - sample.com, h[:3] - sample.lmom, h[3:] - sample.amom])
+        dh = np.empty(9)
+        np.subtract(com, sample.com, out=dh[:3])
+        np.subtract(h[:3], sample.lmom, out=dh[3:6])
+        np.subtract(h[3:], sample.amom, out=dh[6:])
         # Feedforward wrenches [f; τ_cop] per plan effector and the plan momentum rate.
         wrench_plan = np.concatenate([sample.forces, sample.torques], axis=1).reshape(-1)  # (6E,)
         active = sample.contact_active
-        f_sum = sample.forces[active].sum(axis=0) if np.any(active) else np.zeros(3)
-        k_rate = np.zeros(3)
-        for j in np.flatnonzero(active):
-            e = int(j)
-            k_rate += _cross(sample.cops[e] - sample.com, sample.forces[e]) + sample.torques[e]
-        hdot_plan = np.concatenate([self.mass * GRAVITY + f_sum, k_rate])
+        hdot_plan = np.zeros(6)
+        hdot_plan[:3] = self.mass * GRAVITY
+        if np.any(active):
+            forces = sample.forces[active]
+            hdot_plan[:3] += forces.sum(axis=0)
+            arms = sample.cops[active] - sample.com
+            moments = arms[:, _YZX] * forces[:, _ZXY]
+            moments -= arms[:, _ZXY] * forces[:, _YZX]  # arms × forces, row by row
+            moments += sample.torques[active]
+            hdot_plan[3:] = moments.sum(axis=0)
         wrench_ff = self._lowpass("wrench", wrench_plan)
         hdot_ff = self._lowpass("hdot", hdot_plan)
         a_ff = self._lowpass("a", sample.a)
@@ -632,15 +686,16 @@ class Controller:
         if gains is not None and "K_h" in gains.gains:
             hdot_des = hdot_ff + gains.at("K_h", tau_p) @ dh
         else:
-            hdot_des = hdot_ff + np.concatenate(
-                [-self.mass * s.com_kp * dh[:3] - s.lmom_kd * dh[3:6], -s.amom_kd * dh[6:9]]
-            )
+            feedback = np.empty(6)
+            np.multiply(dh[:3], -self.mass * s.com_kp, out=feedback[:3])
+            feedback[:3] -= s.lmom_kd * dh[3:6]
+            np.multiply(dh[6:9], -s.amom_kd, out=feedback[3:])
+            hdot_des = hdot_ff + feedback
         # Stance and swing sets.
         contacts = []
         stance_wrench = []
         swing = []
         for e in range(n_e):
-            e = int(e)
             name = plan.effectors[e]
             kind = data.kinds[e]
             if active[e]:
@@ -657,26 +712,20 @@ class Controller:
                     contact = Contact(name, kind, rotation, mu, data.half_sizes[e], max_normal_force=f_max)
                     self._contact_cache[name] = (since, contact)
                 contacts.append(contact)
-                f = wrench_ref[6 * e : 6 * e + 3]
                 if kind == "flat":
+                    w = wrench_ref[6 * e : 6 * e + 6].copy()
                     offset = sample.cops[e] - st.placement(name).translation
-                    torque = wrench_ref[6 * e + 3 : 6 * e + 6] + _cross(offset, f)
-                    stance_wrench.append(np.concatenate([f, torque]))
+                    w[3:] += _cross(offset, w[:3])
+                    stance_wrench.append(w)
                 else:
-                    stance_wrench.append(f)
+                    stance_wrench.append(wrench_ref[6 * e : 6 * e + 3])
             else:
                 self._stance_since.pop(name, None)
                 swing.append(name)
                 ref = self.hid.swing.references[name]
-                i = min(int(np.searchsorted(plan.times, tau_p, side="right")) - 1, plan.num_knots - 2)
-                i = max(i, 0)
-                dt_k = plan.times[i + 1] - plan.times[i]
-                sfrac = min(max((tau_p - plan.times[i]) / dt_k, 0.0), 1.0)
                 ref.position[:] = sample.effector_positions[e]
-                ref.velocity[:] = (1 - sfrac) * data.velocities[i, e] + sfrac * data.velocities[i + 1, e]
-                ref.acceleration[:] = (1 - sfrac) * data.accelerations[i, e] + sfrac * data.accelerations[
-                    i + 1, e
-                ]
+                ref.velocity[:] = effector_velocities[e]
+                ref.acceleration[:] = effector_accelerations[e]
                 ref.rotation = _rotation(sample.effector_orientations[e]) if kind == "flat" else None
         self.hid.force.set_reference(np.concatenate(stance_wrench) if stance_wrench else np.zeros(0))
         self.hid.momentum.set_reference(hdot_des)

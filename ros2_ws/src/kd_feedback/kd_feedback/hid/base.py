@@ -14,7 +14,15 @@ Every object works on the decision vector x of a ``VariableLayout`` and on the
 
 Tasks carry their references (set by the controller each tick through their own
 ``set_reference``) and their gains; they hold preallocated buffers so a tick does
-not allocate large arrays.
+not allocate large arrays. A task whose J depends on the layout only (a selection
+of x, e.g. the posture, base orientation and force tasks) says so with
+``constant_hessian = True``: the cascade then adds its H once per layout and weight
+and calls only ``add_qp_gradient`` each tick.
+
+Constraints whose rows depend on the stance contacts only (friction pyramids, CoP
+boxes) derive from ``ContactRows``: rows are rebuilt when the contacts change, never
+per state. ``fill_qp_inequalities`` writes the rows into views of the cascade's
+stacked matrices (the default copies ``compute_qp_inequalities``).
 """
 
 from __future__ import annotations
@@ -23,7 +31,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from kd_feedback.hid.layout import VariableLayout
+from kd_feedback.hid.layout import Contact, VariableLayout
 from kd_feedback.hid.state import DynamicsState
 
 _EMPTY2 = np.zeros((0, 0))
@@ -34,6 +42,8 @@ class Task(ABC):
     """A weighted least-squares objective on x (see the module docstring)."""
 
     name: str = "task"
+    #: J (hence H = JᵀWJ) depends on the layout and ``weights`` only, not on the state.
+    constant_hessian: bool = False
 
     def __init__(self, weight: float = 1.0, rank: int = 2) -> None:
         self.weight = float(weight)
@@ -74,6 +84,11 @@ class Task(ABC):
         H += Jw @ J
         g -= Jw @ b
 
+    def add_qp_gradient(self, state: DynamicsState, layout: VariableLayout, g: np.ndarray) -> None:
+        """g −= JᵀWb in place (the H part of ``add_qp_objective`` left out)."""
+        J = self.compute_jacobian(state, layout)
+        g -= (J.T * self.weights(layout)) @ self.compute_target(state, layout)
+
     def compute_qp_objective(
         self, state: DynamicsState, layout: VariableLayout
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -106,6 +121,12 @@ class Constraint:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return _EMPTY2, _EMPTY1, _EMPTY1
 
+    def fill_qp_inequalities(
+        self, state: DynamicsState, layout: VariableLayout, C: np.ndarray, lo: np.ndarray, hi: np.ndarray
+    ) -> None:
+        """Write the inequality rows into C, lo, hi (views of ``num_inequalities`` rows)."""
+        C[:], lo[:], hi[:] = self.compute_qp_inequalities(state, layout)
+
     def compute_violation(self, state: DynamicsState, layout: VariableLayout, x: np.ndarray) -> float:
         """Largest violation of the rows at x (0 if all hold)."""
         worst = 0.0
@@ -119,3 +140,45 @@ class Constraint:
                 worst, float(np.max(np.maximum(lo - Cx, 0.0))), float(np.max(np.maximum(Cx - hi, 0.0)))
             )
         return worst
+
+
+class ContactRows(Constraint, ABC):
+    """Inequality rows that depend on the stance contacts only (not on the state).
+
+    Subclasses give ``num_inequalities``, the default bounds ``lower_default`` and
+    ``_fill_rows`` (the rows of one layout from ``self.contacts``); the rows are kept
+    per layout and rebuilt only after ``set_contacts`` is given a different tuple.
+    """
+
+    lower_default: float = 0.0
+
+    def __init__(self) -> None:
+        self.contacts: dict[str, Contact] = {}
+        self.last_contacts: tuple[Contact, ...] | None = None
+        self._built: set[tuple] = set()  # layouts whose rows match the current contacts
+        self._buffers: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def set_contacts(self, contacts: tuple[Contact, ...]) -> None:
+        """The stance contacts of the tick (rows are rebuilt only if this is another tuple)."""
+        if contacts is self.last_contacts:
+            return
+        self.contacts = {c.effector: c for c in contacts}
+        self.last_contacts = contacts
+        self._built.clear()
+
+    @abstractmethod
+    def _fill_rows(self, layout: VariableLayout, C: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+        """Write the rows of ``layout`` for ``self.contacts`` (C starts at zero, lo, hi at the defaults)."""
+
+    def compute_qp_inequalities(
+        self, state: DynamicsState, layout: VariableLayout
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        buffers = self._buffers.get(layout.key)
+        if buffers is None:
+            rows = self.num_inequalities(layout)
+            buffers = (np.zeros((rows, layout.nx)), np.full(rows, self.lower_default), np.zeros(rows))
+            self._buffers[layout.key] = buffers
+        if layout.key not in self._built:
+            self._built.add(layout.key)
+            self._fill_rows(layout, *buffers)
+        return buffers

@@ -30,6 +30,7 @@ class BaseOrientationTask(Task):
     """PD tracking of the base orientation, 3 rows on the base angular acceleration."""
 
     name = "base_orientation"
+    constant_hessian = True
 
     def __init__(self, weight: float = 0.3, kp: float = 100.0, kd: float = 20.0) -> None:
         super().__init__(weight)
@@ -72,9 +73,11 @@ class BaseOrientationTask(Task):
         self, state: DynamicsState, layout: VariableLayout, H: np.ndarray, g: np.ndarray
     ) -> None:
         """J selects q̈[3:6]: H gets w on that diagonal block, g gets −w b."""
-        b = self.compute_target(state, layout)
         H[_ANGULAR, _ANGULAR] += self.weight
-        g[3:6] -= self.weight * b
+        self.add_qp_gradient(state, layout, g)
+
+    def add_qp_gradient(self, state: DynamicsState, layout: VariableLayout, g: np.ndarray) -> None:
+        g[3:6] -= self.weight * self.compute_target(state, layout)
 
     def compute_jacobian(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
         return self._get(layout)[0]
@@ -82,9 +85,10 @@ class BaseOrientationTask(Task):
     def compute_target(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
         _, b = self._get(layout)
         R = state.data.oMi[1].rotation  # base placement (free-flyer joint), computed by update()
-        error = pin.log3(self.rotation @ R.T)
-        world = (
-            self.angular_acceleration + self.kp * error + self.kd * (self.angular_velocity - R @ state.v[3:6])
-        )
-        b[:] = R.T @ world
+        world = self.kp * pin.log3(self.rotation @ R.T)
+        world += self.angular_acceleration
+        world += self.kd * self.angular_velocity
+        # Rᵀ(ω̇_d + K_p e + K_d (ω_d − R ω)) = Rᵀ(ω̇_d + K_p e + K_d ω_d) − K_d ω
+        np.dot(R.T, world, out=b)
+        b -= self.kd * state.v[3:6]
         return b

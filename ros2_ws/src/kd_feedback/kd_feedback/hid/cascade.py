@@ -36,6 +36,26 @@ Both QPs are dense proxsuite problems created once per contact configuration
 (stance set, contact kinds, swing set) with all matrices preallocated, and warm
 started from the previous tick of the same configuration. Torques are recovered
 from the actuated rows: τ = M_a q̈ + n_a − J_{c,a}ᵀ λ.
+
+Active-set shortcut of the fast path: before proxsuite, the fast-path QP is solved
+as the linear KKT system of its equalities plus the inequalities that were active
+at the previous tick of the configuration (none, usually), held at their bounds,
+
+    [H  Eᵀ] [x]   [−g]
+    [E  0 ] [y] = [ e],   E = [A₀; J_c 0; C_S],  e = [b₀; b_c; bound_S]
+
+(one LU factorization, LAPACK ``dgesv``). Its solution is accepted only if it *is*
+the QP optimum: every equality and inequality row holds to ``exact_tolerance`` and
+every multiplier of C_S has the sign of its bound (the KKT conditions of the QP, so
+nothing is approximated). Otherwise proxsuite solves the QP as before, and its
+active set seeds the next tick. In steady stance no inequality is active and the
+shortcut replaces the proxsuite solve.
+
+The rank-2 Hessian is built from a per-configuration constant part (the selection
+tasks with ``constant_hessian`` and the regularization, rebuilt when a weight
+changes) plus the state-dependent tasks (momentum rate, swing); the contact-only
+rows (friction pyramids, CoP boxes) are copied into the stacked C only when the
+contacts change.
 """
 
 from __future__ import annotations
@@ -47,10 +67,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 import proxsuite
+import scipy.optimize
+from scipy.linalg import lapack
 
 from kd_core.errors import KdError
 from kd_core.robots import RobotModel
-from kd_feedback.hid.base import Constraint, Task
+from kd_feedback.hid.base import Constraint, ContactRows, Task
 from kd_feedback.hid.base_orientation import BaseOrientationTask
 from kd_feedback.hid.center_of_pressure import CenterOfPressure
 from kd_feedback.hid.contact_force import ContactForceTask
@@ -73,6 +95,8 @@ class HidSettings:
 
     Weights are per row of tasks whose rows are in m/s² (momentum and force rows
     are divided by the robot mass), so they compare across robots.
+    ``active_set_shortcut``: try the fast-path QP as a KKT system first (module docstring);
+    False always runs proxsuite.
     """
 
     friction_facets: int = 4
@@ -102,6 +126,7 @@ class HidSettings:
     failure_violation: float = 1e-4
     saturation_tolerance: float = 1e-3
     infeasible_momentum_residual: float = 1.0
+    active_set_shortcut: bool = True
 
     def __post_init__(self) -> None:
         for name in ("regularization", "eps_abs", "friction", "torque_limit_scale"):
@@ -128,8 +153,11 @@ class HidSolution:
         torque_saturated: some |τ_j| within ``saturation_tolerance`` of its limit.
         saturated: torque saturated, or rank 1 not met exactly, or the momentum rate
             reference out of reach (residual above ``infeasible_momentum_residual``).
-        iterations: proxsuite iterations of both levels; solve_time_us: wall time of the
-            whole solve (matrix building + QPs) [µs].
+        iterations: proxsuite iterations of both levels (0: the fast path was solved by
+            the active-set shortcut); solve_time_us: wall time of the whole solve
+            (matrix building + QPs) [µs].
+        levels: 1 (fast path) or 2 (level 1 then level 2 solved in turn).
+        shortcut: the fast path was solved from its KKT system (module docstring).
     """
 
     success: bool
@@ -147,20 +175,35 @@ class HidSolution:
     iterations: int
     solve_time_us: float
     levels: int = field(default=2)
+    shortcut: bool = False
 
 
 class _Problem:
     """Preallocated matrices and proxsuite solvers of one contact configuration."""
 
-    def __init__(self, layout: VariableLayout, n_in: int, settings: HidSettings, mass: float) -> None:
+    def __init__(
+        self, layout: VariableLayout, hard: tuple[Constraint, ...], settings: HidSettings, mass: float
+    ) -> None:
         self.layout = layout
         nx = layout.nx
-        self.n_in = n_in
+        # hard inequality rows: (constraint, its rows in C, rows depend on the contacts only)
+        self.hard_rows: list[tuple[Constraint, slice, bool]] = []
+        r = 0
+        for constraint in hard:
+            n = constraint.num_inequalities(layout)
+            if n:
+                self.hard_rows.append((constraint, slice(r, r + n), isinstance(constraint, ContactRows)))
+                r += n
+        self.n_in = n_in = r
+        self.rows_contacts: tuple[Contact, ...] | None = None  # contacts of the contact-only rows in C
         self.C = np.zeros((n_in, nx))
         self.l = np.zeros(n_in)
         self.u = np.zeros(n_in)
         self.H = np.zeros((nx, nx))
         self.g = np.zeros(nx)
+        self.H_static = np.zeros((nx, nx))  # constant-Hessian tasks + regularization
+        self.static_key: tuple | None = None
+        self.tasks: list[Task] | None = None  # the rank-2 tasks with rows in this layout
         n_eq2 = 6 + layout.n_force
         self.A2 = np.zeros((n_eq2, nx))
         self.b2 = np.zeros(n_eq2)
@@ -175,6 +218,20 @@ class _Problem:
         self.started2 = False
         self.healthy1 = True
         self.healthy2 = True
+        # active-set shortcut (HierarchicalInverseDynamics._solve_kkt): the working set of the last
+        # solution, linearly independent inequality rows held at a bound (True: the upper one)
+        self.active = np.zeros(0, dtype=int)
+        self.active_upper = np.zeros(0, dtype=bool)
+        self._kkt: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.Cx = np.zeros(n_in)
+
+    def kkt_buffers(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """(n, n) matrix and (n,) right-hand side of a KKT system with n rows."""
+        buffers = self._kkt.get(n)
+        if buffers is None:
+            buffers = (np.zeros((n, n)), np.zeros(n))
+            self._kkt[n] = buffers
+        return buffers
 
     @staticmethod
     def _make(nx: int, n_eq: int, n_in: int, settings: HidSettings):  # type: ignore[no-untyped-def]
@@ -231,6 +288,7 @@ class HierarchicalInverseDynamics:
             self.swing,
         )
         self._problems: dict[tuple, _Problem] = {}
+        self._last: tuple[tuple[Contact, ...], tuple[str, ...], _Problem] | None = None
         self._zero_tau = np.zeros(self.nv)
         self._aba_data = robot.model.createData()  # free-fall guess without touching the tick's data
 
@@ -241,6 +299,9 @@ class HierarchicalInverseDynamics:
         return self._problem(contacts, swing).layout
 
     def _problem(self, contacts: tuple[Contact, ...], swing: tuple[str, ...]) -> _Problem:
+        last = self._last
+        if last is not None and contacts is last[0] and swing == last[1]:
+            return last[2]
         stance = tuple(c.effector for c in contacts)
         kinds = tuple(c.kind for c in contacts)
         key = (stance, kinds, tuple(swing))
@@ -256,34 +317,134 @@ class HierarchicalInverseDynamics:
             if overlap or len(set(stance)) != len(stance):
                 raise KdError(f"an effector is listed twice in stance={stance} / swing={swing}")
             layout = VariableLayout(self.nv, stance, kinds, tuple(swing))
-            n_in = sum(c.num_inequalities(layout) for c in self.hard)
-            problem = _Problem(layout, n_in, self.settings, self.mass)
+            problem = _Problem(layout, self.hard, self.settings, self.mass)
             self._problems[key] = problem
+        self._last = (contacts, tuple(swing), problem)
         return problem
 
     # -- solve ---------------------------------------------------------------------------------
 
-    def build_hard_rows(self, state: DynamicsState, layout: VariableLayout, problem: _Problem) -> None:
-        r = 0
-        for constraint in self.hard:
-            n = constraint.num_inequalities(layout)
-            if n == 0:
+    def build_hard_rows(
+        self,
+        state: DynamicsState,
+        layout: VariableLayout,
+        problem: _Problem,
+        contacts: tuple[Contact, ...] | None = None,
+    ) -> None:
+        """Stack the hard inequalities into problem.C, l, u; rows that depend on the contacts
+        only are copied when ``contacts`` is not the tuple they were copied for (always if None)."""
+        fresh = contacts is None or contacts is not problem.rows_contacts
+        for constraint, rows, contact_only in problem.hard_rows:
+            if contact_only and not fresh:
                 continue
-            C, lo, hi = constraint.compute_qp_inequalities(state, layout)
-            problem.C[r : r + n] = C
-            problem.l[r : r + n] = lo
-            problem.u[r : r + n] = hi
-            r += n
+            constraint.fill_qp_inequalities(state, layout, problem.C[rows], problem.l[rows], problem.u[rows])
+        problem.rows_contacts = contacts
 
     def _build_rank2_objective(self, state: DynamicsState, layout: VariableLayout, problem: _Problem) -> None:
+        """H = constant part (selection tasks + regularization, cached per weights) + state-dependent
+        tasks; g from every task."""
         H, g = problem.H, problem.g
-        H[:] = 0.0
+        tasks = problem.tasks
+        if tasks is None:  # task dimensions depend on the layout only
+            tasks = problem.tasks = [task for task in self.rank2 if task.dimension(layout)]
+        key = tuple(task.weight for task in tasks if task.constant_hessian)
+        if key != problem.static_key:
+            static = problem.H_static
+            static[:] = 0.0
+            scratch = np.zeros(layout.nx)
+            for task in tasks:
+                if task.constant_hessian:
+                    task.add_qp_objective(state, layout, static, scratch)
+            static[problem.diagonal] += problem.reg
+            problem.static_key = key
+        np.copyto(H, problem.H_static)
         g[:] = 0.0
-        for task in self.rank2:
-            if task.dimension(layout) == 0:
+        for task in tasks:
+            if task.constant_hessian:
+                task.add_qp_gradient(state, layout, g)
+            else:
+                task.add_qp_objective(state, layout, H, g)
+
+    def _solve_kkt(
+        self, problem: _Problem, A: np.ndarray, b: np.ndarray, tolerance: float
+    ) -> tuple[np.ndarray, float] | None:
+        """The active-set shortcut (module docstring): (x, violation) if the KKT solution with the
+        last working set is the optimum of the fast-path QP, else None."""
+        H, g = problem.H, problem.g
+        nx, n_eq = H.shape[0], A.shape[0]
+        active = problem.active
+        n_act = active.shape[0]
+        n = nx + n_eq + n_act
+        K, rhs = problem.kkt_buffers(n)
+        K[:nx, :nx] = H
+        K[nx : nx + n_eq, :nx] = A
+        K[:nx, nx : nx + n_eq] = A.T
+        K[nx:, nx:] = 0.0
+        np.negative(g, out=rhs[:nx])
+        rhs[nx : nx + n_eq] = b
+        if n_act:
+            rows = problem.C[active]
+            K[nx + n_eq :, :nx] = rows
+            K[:nx, nx + n_eq :] = rows.T
+            rhs[nx + n_eq :] = np.where(problem.active_upper, problem.u[active], problem.l[active])
+        # K is symmetric: its C-ordered buffer is its own Fortran-ordered transpose, factorized in place
+        _, _, solution, info = lapack.dgesv(K.T, rhs, overwrite_a=1, overwrite_b=0)
+        if info != 0:
+            return None
+        x = solution[:nx]
+        y = solution[nx : nx + n_eq]
+        # stationarity H x + g + Aᵀ y + C_Sᵀ z = 0 rechecked: an almost singular K must not slip through
+        stationarity = H @ x
+        stationarity += g
+        stationarity += A.T @ y
+        if n_act:
+            z = solution[nx + n_eq :]  # multipliers: >= 0 at an upper bound, <= 0 at a lower one
+            upper = problem.active_upper
+            if np.any(z[upper] < -tolerance) or np.any(z[~upper] > tolerance):
+                return None
+            stationarity += rows.T @ z
+        if not float(np.max(np.abs(stationarity))) <= tolerance * max(1.0, float(np.max(np.abs(g)))):
+            return None  # also catches NaN
+        violation = self._violation(problem, A, b, x)
+        if not violation <= tolerance:
+            return None
+        return x, violation
+
+    def _record_active_set(self, problem: _Problem, z: np.ndarray) -> None:
+        """Working set of a proxsuite solution for the next tick's shortcut: the rows whose multiplier
+        is away from zero, made linearly independent. An unloaded contact (zero force) has every row
+        of its cone active, dependent; of these only the support of a nonnegative combination giving
+        the same multiplier (NNLS, at most one row per force component) is kept."""
+        if not problem.n_in:
+            return
+        scale = max(1.0, float(np.max(np.abs(z))))
+        active = np.flatnonzero(np.abs(z) > 1e-9 * scale)
+        keep = np.ones(active.shape[0], dtype=bool)
+        layout = problem.layout
+        contact_only = np.zeros(problem.n_in, dtype=bool)
+        for _, rows, only in problem.hard_rows:
+            contact_only[rows] = only
+        for name in layout.stance:
+            cols = layout.force_slices[name]
+            outside = np.ones(layout.nx, dtype=bool)
+            outside[cols] = False
+            group = [
+                k
+                for k, i in enumerate(active)
+                if contact_only[i] and not np.any(problem.C[i, outside]) and np.any(problem.C[i, cols])
+            ]
+            if len(group) < 2:
                 continue
-            task.add_qp_objective(state, layout, H, g)
-        H[problem.diagonal] += problem.reg
+            sub = problem.C[active[group]][:, cols]
+            if np.linalg.matrix_rank(sub) == len(group):
+                continue
+            signed = np.sign(z[active[group]])[:, None] * sub
+            mu = signed.T @ np.abs(z[active[group]])
+            w, _ = scipy.optimize.nnls(signed.T, mu)
+            support = w > 1e-9 * max(1.0, float(np.max(w)))
+            keep[np.asarray(group)[~support]] = False
+        problem.active = active[keep]
+        problem.active_upper = z[problem.active] > 0.0
 
     @staticmethod
     def _violation(problem: _Problem, A: np.ndarray, b: np.ndarray, x: np.ndarray) -> float:
@@ -345,7 +506,7 @@ class HierarchicalInverseDynamics:
         self.friction_cone.set_contacts(contacts)
         self.center_of_pressure.set_contacts(contacts)
         A0, b0 = self.floating_base.compute_qp_equalities(state, layout)
-        self.build_hard_rows(state, layout, problem)
+        self.build_hard_rows(state, layout, problem, contacts)
         iterations = 0
         status = "solved"
         success = True
@@ -358,21 +519,30 @@ class HierarchicalInverseDynamics:
         if layout.n_force:
             stance_target = self.stance_acceleration.compute_target(state, layout)
             A2[6:, :nv] = layout.Jc
-            A2[6:, nv:] = 0.0
             b2[6:] = stance_target
         self._build_rank2_objective(state, layout, problem)
         levels = 1
         # Fast path: rank 1 met exactly (its optimum is zero), then one QP is the whole cascade.
-        # the exact attempt may be infeasible for real (torque limits): bounded by fast_path_max_iter
-        problem.qp2.settings.max_iter = s.fast_path_max_iter if layout.n_force else s.max_iter
-        if layout.n_force:
-            problem.qp2.settings.eps_primal_inf = s.fast_path_eps_primal_infeasibility
-        res2 = self._solve_qp(problem, 2, problem.H, problem.g, A2, b2)
-        problem.qp2.settings.max_iter = s.max_iter
-        problem.qp2.settings.eps_primal_inf = s.eps_primal_infeasibility
-        iterations += int(res2.info.iter)
-        fast_violation = self._violation(problem, A2, b2, res2.x) if res2.info.status == _SOLVED else math.inf
-        exact = fast_violation <= s.exact_tolerance
+        # First the active-set shortcut (its answer is the QP optimum, checked), else proxsuite.
+        shortcut = self._solve_kkt(problem, A2, b2, s.exact_tolerance) if s.active_set_shortcut else None
+        if shortcut is not None:
+            x, fast_violation = shortcut
+            x = x.copy()
+            exact = True
+        else:
+            # the exact attempt may be infeasible for real (torque limits): bounded by fast_path_max_iter
+            problem.qp2.settings.max_iter = s.fast_path_max_iter if layout.n_force else s.max_iter
+            if layout.n_force:
+                problem.qp2.settings.eps_primal_inf = s.fast_path_eps_primal_infeasibility
+            res2 = self._solve_qp(problem, 2, problem.H, problem.g, A2, b2)
+            problem.qp2.settings.max_iter = s.max_iter
+            problem.qp2.settings.eps_primal_inf = s.eps_primal_infeasibility
+            iterations += int(res2.info.iter)
+            solved = res2.info.status == _SOLVED
+            fast_violation = self._violation(problem, A2, b2, res2.x) if solved else math.inf
+            exact = fast_violation <= s.exact_tolerance
+            if exact:
+                self._record_active_set(problem, res2.z)
         if layout.n_force and not exact:
             # Rank 1 not reachable exactly: level 1 (least squares) then level 2 keeping its optimum.
             levels = 2
@@ -406,7 +576,7 @@ class HierarchicalInverseDynamics:
                 x = x1
             else:
                 x = res2.x.copy()
-        else:
+        elif shortcut is None:
             x = res2.x.copy()
             if res2.info.status != _SOLVED:
                 success, status = False, f"level 2: {res2.info.status.name}"
@@ -452,4 +622,5 @@ class HierarchicalInverseDynamics:
             iterations=iterations,
             solve_time_us=(time.perf_counter() - start) * 1e6,
             levels=levels,
+            shortcut=shortcut is not None,
         )

@@ -16,9 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from kd_feedback.hid.base import Constraint
-from kd_feedback.hid.layout import Contact, VariableLayout
-from kd_feedback.hid.state import DynamicsState
+from kd_feedback.hid.base import ContactRows
+from kd_feedback.hid.layout import VariableLayout
 
 # proxsuite treats bounds beyond 1e20 as absent.
 _INF = 1e20
@@ -26,39 +25,16 @@ _INF = 1e20
 _ROWS_PER_CONTACT = 6
 
 
-class CenterOfPressure(Constraint):
+class CenterOfPressure(ContactRows):
     """Six rows per flat stance contact (four CoP edges, two torsion bounds)."""
 
     name = "center_of_pressure"
-
-    def __init__(self) -> None:
-        self.contacts: dict[str, Contact] = {}
-        self._last_contacts: tuple[Contact, ...] | None = None
-        self._built: set[tuple] = set()  # layouts whose rows match the current contacts
-        self._buffers: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-
-    def set_contacts(self, contacts: tuple[Contact, ...]) -> None:
-        if contacts is self._last_contacts:
-            return
-        self.contacts = {c.effector: c for c in contacts}
-        self._last_contacts = contacts
-        self._built.clear()
+    lower_default = -_INF
 
     def num_inequalities(self, layout: VariableLayout) -> int:
         return _ROWS_PER_CONTACT * sum(1 for k in layout.kinds if k == "flat")
 
-    def compute_qp_inequalities(
-        self, state: DynamicsState, layout: VariableLayout
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        rows = self.num_inequalities(layout)
-        buffers = self._buffers.get(layout.key)
-        if buffers is None:
-            buffers = (np.zeros((rows, layout.nx)), np.full(rows, -_INF), np.zeros(rows))
-            self._buffers[layout.key] = buffers
-        C, lo, hi = buffers
-        if layout.key in self._built:
-            return C, lo, hi  # rows depend on the contact frames only, not on the state
-        self._built.add(layout.key)
+    def _fill_rows(self, layout: VariableLayout, C: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
         r = 0
         for name, kind in zip(layout.stance, layout.kinds):
             if kind != "flat":
@@ -79,4 +55,3 @@ class CenterOfPressure(Constraint):
                 C[r + 2, t_cols] = sign * normal
                 C[r + 2, f_cols] = -torsion * normal
                 r += 3
-        return C, lo, hi

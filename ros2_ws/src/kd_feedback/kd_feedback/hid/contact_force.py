@@ -20,6 +20,7 @@ class ContactForceTask(Task):
     """Track the reference wrench of every stance contact."""
 
     name = "contact_force"
+    constant_hessian = True
 
     def __init__(self, mass: float, weight: float = 1e-2) -> None:
         super().__init__(weight)
@@ -50,7 +51,6 @@ class ContactForceTask(Task):
         """J = [0, I/m]: H gets w/m² on the force diagonal, g gets −(w/m) b."""
         if layout.n_force == 0:
             return
-        b = self.compute_target(state, layout)
         idx = (
             np.arange(layout.nv, layout.nx)
             if self._index is None or self._index.shape[0] != layout.n_force or self._index[0] != layout.nv
@@ -58,7 +58,14 @@ class ContactForceTask(Task):
         )
         self._index = idx
         H[idx, idx] += self.weight * self.scale**2
-        g[layout.nv :] -= (self.weight * self.scale) * b
+        self.add_qp_gradient(state, layout, g)
+
+    def add_qp_gradient(self, state: DynamicsState, layout: VariableLayout, g: np.ndarray) -> None:
+        """g −= (w/m) λ_ref/m."""
+        if layout.n_force == 0:
+            return
+        if self.reference.shape[0] == layout.n_force:
+            g[layout.nv :] -= (self.weight * self.scale * self.scale) * self.reference
 
     def compute_jacobian(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
         return self._get(layout)[0]

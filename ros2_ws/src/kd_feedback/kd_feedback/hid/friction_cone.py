@@ -16,15 +16,14 @@ from __future__ import annotations
 import numpy as np
 
 from kd_core.errors import KdError
-from kd_feedback.hid.base import Constraint
-from kd_feedback.hid.layout import Contact, VariableLayout
-from kd_feedback.hid.state import DynamicsState
+from kd_feedback.hid.base import ContactRows
+from kd_feedback.hid.layout import VariableLayout
 
 # proxsuite treats bounds beyond 1e20 as absent.
 _INF = 1e20
 
 
-class FrictionCone(Constraint):
+class FrictionCone(ContactRows):
     """m facet rows plus one normal-force row per stance contact."""
 
     name = "friction_cone"
@@ -32,37 +31,16 @@ class FrictionCone(Constraint):
     def __init__(self, facets: int = 4) -> None:
         if facets < 3:
             raise KdError(f"friction cone: facets={facets} must be >= 3")
+        super().__init__()
         self.facets = facets
         angles = 2.0 * np.pi * np.arange(facets) / facets
         self._directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (m, 2)
         self._inner = np.cos(np.pi / facets)
-        self.contacts: dict[str, Contact] = {}
-        self._last_contacts: tuple[Contact, ...] | None = None
-        self._built: set[tuple] = set()  # layouts whose rows match the current contacts
-        self._buffers: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-
-    def set_contacts(self, contacts: tuple[Contact, ...]) -> None:
-        if contacts is self._last_contacts:
-            return
-        self.contacts = {c.effector: c for c in contacts}
-        self._last_contacts = contacts
-        self._built.clear()
 
     def num_inequalities(self, layout: VariableLayout) -> int:
         return (self.facets + 1) * len(layout.stance)
 
-    def compute_qp_inequalities(
-        self, state: DynamicsState, layout: VariableLayout
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        rows = self.num_inequalities(layout)
-        buffers = self._buffers.get(layout.key)
-        if buffers is None:
-            buffers = (np.zeros((rows, layout.nx)), np.zeros(rows), np.zeros(rows))
-            self._buffers[layout.key] = buffers
-        C, lo, hi = buffers
-        if layout.key in self._built:
-            return C, lo, hi  # rows depend on the contact frames only, not on the state
-        self._built.add(layout.key)
+    def _fill_rows(self, layout: VariableLayout, C: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
         m = self.facets
         for i, name in enumerate(layout.stance):
             contact = self.contacts[name]
@@ -77,4 +55,3 @@ class FrictionCone(Constraint):
             C[block.stop - 1, f_cols] = R[:, 2]
             lo[block.stop - 1] = contact.min_normal_force
             hi[block.stop - 1] = contact.max_normal_force
-        return C, lo, hi

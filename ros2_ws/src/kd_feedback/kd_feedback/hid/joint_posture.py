@@ -20,6 +20,7 @@ class JointPostureTask(Task):
     """PD + feedforward joint acceleration reference, one row per actuated joint."""
 
     name = "joint_posture"
+    constant_hessian = True
 
     def __init__(self, num_joints: int, weight: float = 0.05, kp: float = 100.0, kd: float = 20.0) -> None:
         super().__init__(weight)
@@ -64,11 +65,12 @@ class JointPostureTask(Task):
         self, state: DynamicsState, layout: VariableLayout, H: np.ndarray, g: np.ndarray
     ) -> None:
         """J selects q̈[6:nv]: H gets w on that diagonal block, g gets −w b."""
-        b = self.compute_target(state, layout)
-        nv = layout.nv
-        idx = self._diagonal(nv)
+        idx = self._diagonal(layout.nv)
         H[idx, idx] += self.weight
-        g[6:nv] -= self.weight * b
+        self.add_qp_gradient(state, layout, g)
+
+    def add_qp_gradient(self, state: DynamicsState, layout: VariableLayout, g: np.ndarray) -> None:
+        g[6 : layout.nv] -= self.weight * self.compute_target(state, layout)
 
     def _diagonal(self, nv: int) -> np.ndarray:
         cached = self.__dict__.get("_diag")

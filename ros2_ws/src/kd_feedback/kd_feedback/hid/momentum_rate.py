@@ -39,6 +39,24 @@ class MomentumRateTask(Task):
             self._buffers[layout.key] = buffers
         return buffers
 
+    def add_qp_objective(
+        self, state: DynamicsState, layout: VariableLayout, H: np.ndarray, g: np.ndarray
+    ) -> None:
+        """J = [A/m, 0]: H[:nv, :nv] += AᵀWA/m², g[:nv] −= AᵀW(ḣ_des − Ȧq̇)/m² (no (6, nx) J built)."""
+        nv = layout.nv
+        AtW = self._scaled_transpose(state)
+        H[:nv, :nv] += AtW @ state.A
+        g[:nv] -= AtW @ (self.reference - state.dA_v)
+
+    def _scaled_transpose(self, state: DynamicsState) -> np.ndarray:
+        """AᵀW/m² (nv, 6), in a buffer."""
+        out = self.__dict__.get("_AtW")
+        if out is None or out.shape[0] != state.nv:
+            out = np.zeros((state.nv, 6))
+            self._AtW = out
+        np.multiply(state.A.T, self.row_weights * (self.scale * self.scale), out=out)
+        return out
+
     def weights(self, layout: VariableLayout) -> np.ndarray:
         return self.row_weights
 

@@ -51,7 +51,7 @@ class DynamicsState:
         self.h = np.zeros(6)
         self.com = np.zeros(3)
         self._zero = np.zeros(self.nv)
-        self._lower = np.tril_indices(self.nv, -1)
+        self._lower = np.tri(self.nv, k=-1, dtype=bool)  # strictly lower triangle
         self.frame_ids = {e.name: robot.frame_id(e.name) for e in robot.end_effectors}
         self._jacobian = {name: np.zeros((6, self.nv)) for name in self.frame_ids}
         self._bias = {name: np.zeros(6) for name in self.frame_ids}
@@ -63,8 +63,8 @@ class DynamicsState:
         self.v[:] = v
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, self.q, self.v)
-        self.M[:] = data.M
-        self.M[self._lower] = self.M.T[self._lower]
+        np.copyto(self.M, data.M)
+        np.copyto(self.M, self.M.T, where=self._lower)
         self.nle[:] = data.nle
         self.A[:] = data.Ag
         self.com[:] = data.com[0]

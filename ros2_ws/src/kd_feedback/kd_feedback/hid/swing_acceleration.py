@@ -49,15 +49,28 @@ class SwingAccelerationTask(Task):
         return 3 if self.kinds[effector] == "point" else 6
 
     def dimension(self, layout: VariableLayout) -> int:
-        return sum(self.rows(name) for name in layout.swing)
+        return self._get(layout)[1].shape[0]
 
     def _get(self, layout: VariableLayout) -> tuple[np.ndarray, np.ndarray]:
         buffers = self._buffers.get(layout.key)
         if buffers is None:
-            n = self.dimension(layout)
+            n = sum(self.rows(name) for name in layout.swing)
             buffers = (np.zeros((n, layout.nx)), np.zeros(n))
             self._buffers[layout.key] = buffers
         return buffers
+
+    def add_qp_objective(
+        self, state: DynamicsState, layout: VariableLayout, H: np.ndarray, g: np.ndarray
+    ) -> None:
+        """J = [J_e, 0] stacked: only the (nv, nv) block of H and the q̈ part of g change."""
+        if not layout.swing:
+            return
+        nv = layout.nv
+        J = self.compute_jacobian(state, layout)[:, :nv]
+        b = self.compute_target(state, layout)
+        Jw = J.T * self.weight
+        H[:nv, :nv] += Jw @ J
+        g[:nv] -= Jw @ b
 
     def compute_jacobian(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
         J, _ = self._get(layout)

@@ -43,3 +43,15 @@ class TorqueLimits(Constraint):
         np.subtract(-self.tau_max, t0, out=lo)
         np.subtract(self.tau_max, t0, out=hi)
         return T, lo, hi
+
+    def fill_qp_inequalities(
+        self, state: DynamicsState, layout: VariableLayout, C: np.ndarray, lo: np.ndarray, hi: np.ndarray
+    ) -> None:
+        """The same rows written straight into the cascade's views (no buffer copy)."""
+        nv = layout.nv
+        C[:, :nv] = state.M[6:]
+        np.negative(layout.Jc[:, 6:].T, out=C[:, nv:])
+        t0 = state.nle[6:]
+        np.add(self.tau_max, t0, out=lo)
+        np.negative(lo, out=lo)
+        np.subtract(self.tau_max, t0, out=hi)
