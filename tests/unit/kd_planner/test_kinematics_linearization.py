@@ -20,6 +20,7 @@ from kd_planner.kinematics.horizon import (
     apply_step,
     normal_equations,
     solve_banded_box_qp,
+    solve_banded_qp,
     solve_horizon,
 )
 from kd_planner.kinematics.iterative_ik import KnotQpSolver
@@ -231,3 +232,54 @@ def test_horizon_decreases_the_true_cost_within_joint_limits(robot_name: str) ->
     np.testing.assert_allclose(
         apply_step(problem, q_new, np.zeros((problem.num_knots - 1) * robot.nv), 1.0), q_new
     )
+
+
+def test_banded_qp_with_active_joint_speed_rows_matches_the_interior_point() -> None:
+    t_count, nv = 8, 9
+    nj = nv - 6
+    ne = _random_banded(t_count, nv, 9)
+    H = ne.to_sparse()
+    g = ne.g.ravel()
+    lo = np.full((t_count, nv), -np.inf)
+    hi = np.full((t_count, nv), np.inf)
+    lo[:, 6:] = -1.0
+    hi[:, 6:] = 1.0
+    free = solve_banded_qp(ne, lo, hi)
+    assert free is not None
+    speed = free.x[:, 6:].copy()
+    speed[1:] -= free.x[:-1, 6:]
+    limit = 0.5 * np.max(np.abs(speed))  # cuts the speed of the unconstrained-in-speed solution
+    vlo, vhi = np.full((t_count, nj), -limit), np.full((t_count, nj), limit)
+    vlo[:, 0] = 0.0  # a zero-width side, as for a joint resting on its speed bound
+    sol = solve_banded_qp(ne, lo, hi, vlo, vhi)
+    assert sol is not None and len(sol.rows) >= 1
+    # Reference: Clarabel with the bounds and the difference rows.
+    joint = sp.hstack([sp.csc_matrix((nj, 6)), sp.identity(nj)]).tocsc()
+    B = sp.kron(sp.identity(t_count), joint)
+    D = sp.kron(sp.identity(t_count) - sp.eye(t_count, k=-1), joint)
+    C = sp.vstack([B, D]).tocsc()
+    lower = np.concatenate([lo[:, 6:].ravel(), vlo.ravel()])
+    upper = np.concatenate([hi[:, 6:].ravel(), vhi.ravel()])
+    A = sp.vstack([C, -C]).tocsc()
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    ref = clarabel.DefaultSolver(
+        sp.triu(H, format="csc"),
+        g,
+        A,
+        np.concatenate([upper, -lower]),
+        [clarabel.NonnegativeConeT(A.shape[0])],
+        st,
+    )
+    x_ref = np.array(ref.solve().x)
+    r = C @ sol.x.ravel()
+    assert np.all(r <= upper + 1e-9) and np.all(r >= lower - 1e-9)
+    np.testing.assert_allclose(sol.x.ravel(), x_ref, atol=1e-5 * max(1.0, np.max(np.abs(x_ref))))
+    # The reduced solve keeps the active rows and the fixed variables unchanged.
+    y = sol.solve_reduced(np.random.default_rng(4).normal(size=(t_count, nv)))
+    assert y is not None
+    dy = y[:, 6:].copy()
+    dy[1:] -= y[:-1, 6:]
+    for t, j, _ in sol.rows:
+        assert abs(dy[t, j]) <= 1e-9
+    assert np.all(y[sol.fixed] == 0.0)

@@ -30,7 +30,7 @@ import pinocchio as pin
 import scipy.sparse as sp
 from scipy.linalg import LinAlgError, lapack, solveh_banded
 
-from kd_planner.kinematics.linearization import Linearization, linearize, trajectory_cost
+from kd_planner.kinematics.linearization import Linearization, linearize
 from kd_planner.kinematics.problem import KinematicProblem
 
 # Chord corrections per sequential iteration (see ``solve_horizon``).
@@ -276,30 +276,170 @@ def _band_storage(diag: np.ndarray, sub1: np.ndarray, sub2: np.ndarray) -> np.nd
 
 @dataclass
 class BoxQpSolution:
-    """Solution of ``solve_banded_box_qp`` and the Cholesky factor of its reduced system.
+    """Solution of ``solve_banded_qp`` and the factorization of its last working set.
 
     ``factor`` is the LAPACK band Cholesky factor of H with the rows and columns
-    of the fixed variables replaced by the identity; ``solve_reduced`` applies
-    its inverse with the fixed variables held at zero (used by the corrections
-    of ``solve_horizon``).
+    of the fixed variables replaced by the identity; ``rows`` are the active
+    joint-speed rows (t, j, side), ``Y`` = H_f^-1 C_a^T and ``S`` = C_a Y their
+    Schur complement. ``solve_reduced`` applies the inverse of the reduced KKT
+    matrix: fixed variables and active rows held at zero change (used by the
+    corrections of ``solve_horizon``).
     """
 
     x: np.ndarray
     at_lower: np.ndarray
     at_upper: np.ndarray
     factor: np.ndarray
+    rows: list[tuple[int, int, int]]
+    Y: np.ndarray | None = None
+    S: np.ndarray | None = None
 
     @property
     def fixed(self) -> np.ndarray:
         return self.at_lower | self.at_upper
 
     def solve_reduced(self, rhs: np.ndarray) -> np.ndarray | None:
-        """x with x = 0 on the fixed variables and H_ff x_f = rhs_f, or None if it fails."""
+        """x = 0 on the fixed variables and on the active rows, H_f x + C_a^T lambda = rhs_f."""
         fixed = self.fixed
         out, info = lapack.dpbtrs(self.factor, np.where(fixed, 0.0, rhs).ravel(), lower=0)
         if info != 0 or not np.all(np.isfinite(out)):
             return None
-        return np.where(fixed, 0.0, out.reshape(rhs.shape))
+        x = out.reshape(rhs.shape)
+        if self.rows and self.Y is not None and self.S is not None:
+            lam = np.linalg.solve(self.S, _row_values(x, self.rows))
+            x = x - (self.Y @ lam).reshape(rhs.shape)
+        return np.where(fixed, 0.0, x)
+
+
+def _row_values(x: np.ndarray, rows: list[tuple[int, int, int]]) -> np.ndarray:
+    """c_r x = x[t, 6 + j] - x[t - 1, 6 + j] (x[-1] = 0) of the joint-speed rows r = (t, j, side);
+    x (T, nv, ...) gives (m_a, ...)."""
+    t = np.array([r[0] for r in rows])
+    j = np.array([r[1] for r in rows]) + 6
+    has_prev = (t >= 1).astype(float).reshape((-1,) + (1,) * (x.ndim - 2))
+    return x[t, j] - has_prev * x[np.maximum(t - 1, 0), j]
+
+
+def _row_matrix(rows: list[tuple[int, int, int]], shape: tuple[int, int], fixed: np.ndarray) -> np.ndarray:
+    """Dense C_a^T (n, m_a) of the active rows, zero on the fixed variables."""
+    t_count, nv = shape
+    Ct = np.zeros((t_count, nv, len(rows)))
+    for i, (t, j, _) in enumerate(rows):
+        Ct[t, 6 + j, i] = 1.0
+        if t >= 1:
+            Ct[t - 1, 6 + j, i] = -1.0
+    Ct[fixed] = 0.0
+    return Ct.reshape(t_count * nv, len(rows))
+
+
+def solve_banded_qp(
+    ne: BandedNormalEquations,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    vlo: np.ndarray | None = None,
+    vhi: np.ndarray | None = None,
+    warm: BoxQpSolution | None = None,
+    max_rounds: int = 16,
+) -> BoxQpSolution | None:
+    """min 1/2 x^T H x + g^T x s.t. lo <= x <= hi (T, nv) and, with vlo/vhi (T, nj),
+    vlo <= x[t, 6:] - x[t-1, 6:] <= vhi (x[-1] = 0), H block banded (the QP of (18)).
+
+    Primal active-set method. Fixed variables are eliminated by replacing their
+    rows and columns of H with the identity (the band survives, so a change of
+    the fixed set costs one banded Cholesky); active joint-speed rows enter
+    through their Schur complement S = C H_f^-1 C^T (one multi-column banded
+    back-substitution). Violated bounds/rows are added, those whose multiplier
+    has the wrong sign released, until nothing changes. ``warm`` (the previous
+    sequential iteration's solution) gives the first working set. Returns None
+    when it does not settle or a factorization fails (the caller falls back to
+    the interior point).
+    """
+    shape = lo.shape
+    if warm is not None and warm.at_lower.shape == shape:
+        at_lower = warm.at_lower & np.isfinite(lo)
+        at_upper = warm.at_upper & np.isfinite(hi) & ~at_lower
+        rows = list(warm.rows) if vlo is not None else []
+    else:
+        at_lower = np.zeros(shape, dtype=bool)
+        at_upper = np.zeros(shape, dtype=bool)
+        rows = []
+    nv = shape[1]
+    eye = np.eye(nv, dtype=bool)
+    factor_key: bytes | None = None
+    factor = np.zeros((0, 0))
+    for _ in range(max_rounds):
+        fixed = at_lower | at_upper
+        x_fixed = np.where(at_lower, lo, np.where(at_upper, hi, 0.0))
+        key = np.packbits(fixed).tobytes()
+        if key != factor_key:
+            if np.any(fixed):
+                free = (~fixed).astype(float)
+                diag = ne.diag * free[:, :, None] * free[:, None, :]
+                diag[:, eye] += fixed
+                sub1 = ne.sub1.copy()
+                sub1[1:] *= free[1:, :, None] * free[:-1, None, :]
+                sub2 = ne.sub2.copy()
+                sub2[2:] *= free[2:, :, None] * free[:-2, None, :]
+            else:
+                diag, sub1, sub2 = ne.diag, ne.sub1, ne.sub2
+            factor, info = lapack.dpbtrf(_band_storage(diag, sub1, sub2), lower=0)
+            if info != 0:
+                return None
+            factor_key = key
+        rhs = np.where(fixed, x_fixed, -(ne.g + ne.matvec(x_fixed))) if np.any(fixed) else -ne.g
+        x0, info = lapack.dpbtrs(factor, rhs.ravel(), lower=0)
+        if info != 0 or not np.all(np.isfinite(x0)):
+            return None
+        x = np.where(fixed, x_fixed, x0.reshape(shape))
+        Y = S = None
+        if rows:
+            Ct = _row_matrix(rows, shape, fixed)
+            determined = ~np.any(Ct != 0.0, axis=0)
+            if np.any(determined):
+                # Rows on fixed variables only are set by the bounds: not constraints of this solve.
+                rows = [r for r, d in zip(rows, determined) if not d]
+                Ct = Ct[:, ~determined]
+        lam = np.zeros(len(rows))
+        if rows:
+            Y, info = lapack.dpbtrs(factor, Ct, lower=0)
+            if info != 0:
+                return None
+            S = _row_values(Y.reshape(shape + (len(rows),)), rows)
+            assert vlo is not None and vhi is not None
+            target = np.array([vhi[t, j] if side > 0 else vlo[t, j] for t, j, side in rows])
+            try:
+                lam = np.linalg.solve(S, _row_values(x, rows) - target)
+            except np.linalg.LinAlgError:
+                return None
+            x = x - (Y @ lam).reshape(shape)
+            if not np.all(np.isfinite(x)):
+                return None
+        grad = ne.matvec(x) + ne.g
+        for (t, j, _), mult in zip(rows, lam):
+            grad[t, 6 + j] += mult
+            if t >= 1:
+                grad[t - 1, 6 + j] -= mult
+        release_lower = at_lower & (grad < -1e-9)
+        release_upper = at_upper & (grad > 1e-9)
+        new_lower = ~fixed & (x < lo - 1e-12)
+        new_upper = ~fixed & (x > hi + 1e-12)
+        keep = [r for r, mult in zip(rows, lam) if mult * r[2] >= -1e-9]
+        changed = len(keep) != len(rows)
+        if vlo is not None and vhi is not None:
+            speed = x[:, 6:].copy()
+            speed[1:] -= x[:-1, 6:]
+            present = {(t, j) for t, j, _ in rows}
+            for side, bad in ((1, speed > vhi + 1e-12), (-1, speed < vlo - 1e-12)):
+                for t, j in zip(*np.nonzero(bad)):
+                    if (int(t), int(j)) not in present:
+                        keep.append((int(t), int(j), side))
+                        changed = True
+        if not (changed or release_lower.any() or release_upper.any() or new_lower.any() or new_upper.any()):
+            return BoxQpSolution(x, at_lower, at_upper, factor, rows, Y, S)
+        rows = keep
+        at_lower = (at_lower & ~release_lower) | new_lower
+        at_upper = (at_upper & ~release_upper) | new_upper
+    return None
 
 
 def solve_banded_box_qp(
@@ -308,55 +448,12 @@ def solve_banded_box_qp(
     hi: np.ndarray,
     active_lower: np.ndarray | None = None,
     active_upper: np.ndarray | None = None,
-    max_rounds: int = 12,
 ) -> BoxQpSolution | None:
-    """min 1/2 x^T H x + g^T x s.t. lo <= x <= hi (all (T, nv)), H block banded.
-
-    Primal active-set method: the fixed variables are eliminated by replacing
-    their rows and columns of H with the identity (which keeps the band, so
-    every round is one banded Cholesky), the violated bounds are added, the
-    bounds whose multiplier has the wrong sign are released, until nothing
-    changes. ``active_lower``/``active_upper`` warm-start the active set (the
-    previous sequential iteration's). Returns None when it does not settle or
-    the factorization fails.
-    """
-    at_lower = np.zeros(lo.shape, dtype=bool) if active_lower is None else active_lower & np.isfinite(lo)
-    at_upper = np.zeros(hi.shape, dtype=bool) if active_upper is None else active_upper & np.isfinite(hi)
-    at_upper &= ~at_lower
-    nv = lo.shape[1]
-    eye = np.eye(nv, dtype=bool)
-    for _ in range(max_rounds):
-        fixed = at_lower | at_upper
-        x_fixed = np.where(at_lower, lo, np.where(at_upper, hi, 0.0))
-        if np.any(fixed):
-            free = (~fixed).astype(float)
-            diag = ne.diag * free[:, :, None] * free[:, None, :]
-            diag[:, eye] += fixed
-            sub1 = ne.sub1.copy()
-            sub1[1:] *= free[1:, :, None] * free[:-1, None, :]
-            sub2 = ne.sub2.copy()
-            sub2[2:] *= free[2:, :, None] * free[:-2, None, :]
-            rhs = np.where(fixed, x_fixed, -(ne.g + ne.matvec(x_fixed)))
-        else:
-            diag, sub1, sub2 = ne.diag, ne.sub1, ne.sub2
-            rhs = -ne.g
-        factor, info = lapack.dpbtrf(_band_storage(diag, sub1, sub2), lower=0)
-        if info != 0:
-            return None
-        x, info = lapack.dpbtrs(factor, rhs.ravel(), lower=0)
-        if info != 0 or not np.all(np.isfinite(x)):
-            return None
-        x = np.where(fixed, x_fixed, x.reshape(lo.shape))
-        grad = ne.matvec(x) + ne.g
-        release_lower = at_lower & (grad < -1e-9)
-        release_upper = at_upper & (grad > 1e-9)
-        new_lower = ~fixed & (x < lo - 1e-12)
-        new_upper = ~fixed & (x > hi + 1e-12)
-        if not (release_lower.any() or release_upper.any() or new_lower.any() or new_upper.any()):
-            return BoxQpSolution(x, at_lower, at_upper, factor)
-        at_lower = (at_lower & ~release_lower) | new_lower
-        at_upper = (at_upper & ~release_upper) | new_upper
-    return None
+    """``solve_banded_qp`` with bounds only; the active set warm-started from the given masks."""
+    warm = None
+    if active_lower is not None and active_upper is not None:
+        warm = BoxQpSolution(np.zeros(lo.shape), active_lower, active_upper, np.zeros((0, 0)), [])
+    return solve_banded_qp(ne, lo, hi, warm=warm)
 
 
 def _clarabel_qp(
@@ -414,6 +511,18 @@ def _speed_ok(x: np.ndarray, vlo: np.ndarray, vhi: np.ndarray) -> bool:
     return bool(np.all(speed <= vhi + 1e-9) and np.all(speed >= vlo - 1e-9))
 
 
+def _speed_fraction(x: np.ndarray, d: np.ndarray, vlo: np.ndarray, vhi: np.ndarray) -> float:
+    """Largest beta in [0, 1] with x + beta d within the joint-speed rows (x assumed within them)."""
+    sx = x[:, 6:].copy()
+    sx[1:] -= x[:-1, 6:]
+    sd = d[:, 6:].copy()
+    sd[1:] -= d[:-1, 6:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where(sd > 0.0, (vhi - sx) / sd, np.inf)
+        down = np.where(sd < 0.0, (vlo - sx) / sd, np.inf)
+    return float(np.clip(min(np.min(up), np.min(down)), 0.0, 1.0))
+
+
 def solve_horizon(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray, HorizonReport]:
     """Problem (18) from the trajectory q (N, nq); returns the improved q and the report.
 
@@ -439,8 +548,7 @@ def solve_horizon(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray,
         return q, HorizonReport(0, 0.0, 0.0, 0)
     knots = np.arange(1, problem.num_knots)
     nv = problem.nv
-    active_lower: np.ndarray | None = None
-    active_upper: np.ndarray | None = None
+    warm: BoxQpSolution | None = None
     for _ in range(s.horizon_max_iterations):
         lin = linearize(problem, q, knots)
         damping = damping_scale * s.damping
@@ -449,52 +557,28 @@ def solve_horizon(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray,
         if cost0 is None:
             cost0 = cost
         lo, hi, vlo, vhi = _bounds(problem, q)
-        solved = solve_banded_box_qp(ne, lo, hi, active_lower, active_upper)
-        x: np.ndarray | None = None
-        ok = False
+        if s.enforce_velocity_limits:
+            solved = solve_banded_qp(ne, lo, hi, vlo, vhi, warm=warm)
+        else:
+            solved = solve_banded_qp(ne, lo, hi, warm=warm)
         if solved is not None:
-            active_lower, active_upper = solved.at_lower, solved.at_upper
-            if not s.enforce_velocity_limits or _speed_ok(solved.x, vlo, vhi):
-                x, ok = solved.x, True
-        if x is None:
-            # General rows (joint-speed limits) active: sparse interior point.
-            solved = None
-            active_lower = active_upper = None
+            warm = solved
+            x, ok = solved.x, True
+        else:
+            # The active set did not settle: sparse interior point.
+            warm = None
             C, lower, upper = _constraints(problem, q)
             x_flat, ok = _clarabel_qp(ne.to_sparse(), ne.g.ravel(), C, lower, upper)
             x = x_flat.reshape(-1, nv)
         if not ok:
             failures += 1
         iterations += 1
-        step = x
-        candidate = apply_step(problem, q, step.ravel(), 1.0)
-        trial = linearize(problem, candidate, knots, derivatives=False)
-        new_cost = float(np.sum(trial.cost))
-        for _c in range(HORIZON_CORRECTIONS if solved is not None else 0):
-            assert solved is not None
-            dc = solved.solve_reduced(-(_gradient(lin, trial.residual) + damping * step))
-            if dc is None:
+        accepted = False
+        for alpha in (1.0, 0.5, 0.25):
+            candidate, new_cost = _corrected_step(problem, q, lin, solved, alpha * x, damping, vlo, vhi)
+            if new_cost < cost:
+                accepted = True
                 break
-            corrected = step + dc
-            if s.enforce_velocity_limits and not _speed_ok(corrected, vlo, vhi):
-                break
-            cand = apply_step(problem, q, corrected.ravel(), 1.0)
-            tr = linearize(problem, cand, knots, derivatives=False)
-            c_cost = float(np.sum(tr.cost))
-            if not c_cost < new_cost:
-                break
-            improvement = (new_cost - c_cost) / max(new_cost, 1e-12)
-            step, candidate, trial, new_cost = corrected, cand, tr, c_cost
-            if improvement < 0.1 * s.horizon_tolerance:
-                break
-        accepted = new_cost < cost
-        if not accepted:
-            for alpha in (0.5, 0.25):
-                candidate = apply_step(problem, q, x.ravel(), alpha)
-                new_cost = trajectory_cost(problem, candidate)
-                if new_cost < cost:
-                    accepted = True
-                    break
         if not accepted:
             damping_scale *= 1e3
             continue
@@ -503,6 +587,46 @@ def solve_horizon(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray,
         if decrease < s.horizon_tolerance:
             break
     return q, HorizonReport(iterations, float(cost0 or 0.0), float(cost), failures)
+
+
+def _corrected_step(
+    problem: KinematicProblem,
+    q: np.ndarray,
+    lin: Linearization,
+    solved: BoxQpSolution | None,
+    step: np.ndarray,
+    damping: float,
+    vlo: np.ndarray,
+    vhi: np.ndarray,
+) -> tuple[np.ndarray, float]:
+    """q (+) step refined by up to ``HORIZON_CORRECTIONS`` chord corrections; (q_new, true cost)."""
+    s = problem.settings
+    knots = lin.knots
+    candidate = apply_step(problem, q, step.ravel(), 1.0)
+    trial = linearize(problem, candidate, knots, derivatives=False)
+    new_cost = float(np.sum(trial.cost))
+    for _ in range(HORIZON_CORRECTIONS if solved is not None else 0):
+        assert solved is not None
+        dc = solved.solve_reduced(-(_gradient(lin, trial.residual) + damping * step))
+        if dc is None:
+            break
+        corrected = step + dc
+        if s.enforce_velocity_limits and not _speed_ok(corrected, vlo, vhi):
+            # Keep the joint-speed rows: the largest fraction of the correction that does.
+            beta = _speed_fraction(step, dc, vlo, vhi)
+            if beta <= 0.0:
+                break
+            corrected = step + beta * dc
+        cand = apply_step(problem, q, corrected.ravel(), 1.0)
+        tr = linearize(problem, cand, knots, derivatives=False)
+        c_cost = float(np.sum(tr.cost))
+        if not c_cost < new_cost:
+            break
+        improvement = (new_cost - c_cost) / max(new_cost, 1e-12)
+        step, candidate, trial, new_cost = corrected, cand, tr, c_cost
+        if improvement < 0.1 * s.horizon_tolerance:
+            break
+    return candidate, new_cost
 
 
 def _gradient(lin: Linearization, residual: np.ndarray) -> np.ndarray:

@@ -135,7 +135,7 @@ def project_to_limits(problem: KinematicProblem, q: np.ndarray) -> np.ndarray:
 
 
 def solve_iterative_ik(
-    problem: KinematicProblem, q_init: np.ndarray | None = None
+    problem: KinematicProblem, q_init: np.ndarray | None = None, cost_tolerance: float = 1e-10
 ) -> tuple[np.ndarray, IterativeIkReport]:
     """Problem (17) knot by knot; returns q (N, nq) and the report.
 
@@ -166,7 +166,7 @@ def solve_iterative_ik(
             r, J, cost = linearize_knot(problem, q, t)
             # Stop when the cost no longer decreases. The last step is kept even if it went
             # slightly uphill: undoing it measurably hurt the following knots (Talos stairs_up).
-            if previous_cost - cost < 1e-10 * max(cost, 1e-12) and k > 0:
+            if previous_cost - cost < cost_tolerance * max(cost, 1e-12) and k > 0:
                 iterations[t] = k
                 break
             previous_cost = cost
