@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 import proxsuite
+from scipy.linalg import lapack
 
 from kd_planner.kinematics.linearization import linearize_knot
 from kd_planner.kinematics.problem import KinematicProblem
@@ -54,6 +55,8 @@ class KnotQpSolver:
         self._qp: proxsuite.proxqp.dense.QP | None = None
         self._at_lower = np.zeros(n, dtype=bool)
         self._at_upper = np.zeros(n, dtype=bool)
+        self._lo = np.full(n, -np.inf)
+        self._hi = np.full(n, np.inf)
 
     def _proxsuite(
         self, H: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray
@@ -85,34 +88,34 @@ class KnotQpSolver:
         """Primal active-set method on the bounds (exact at its fixed point), warm-started with the
         previous call's active set; None when it does not settle (then proxsuite decides)."""
         nb = self.n_base
-        lo = np.concatenate([np.full(nb, -np.inf), lower])
-        hi = np.concatenate([np.full(nb, np.inf), upper])
-        at_lower = self._at_lower & np.isfinite(lo)
-        at_upper = self._at_upper & np.isfinite(hi) & ~at_lower
+        lo, hi = self._lo, self._hi
+        lo[nb:] = lower
+        hi[nb:] = upper
+        at_lower = self._at_lower.copy()
+        at_upper = self._at_upper & ~at_lower
         for _ in range(max_rounds):
             fixed = at_lower | at_upper
-            x_fixed = np.where(at_lower, lo, np.where(at_upper, hi, 0.0))
-            free = ~fixed
-            if np.any(fixed):
+            any_fixed = bool(fixed.any())
+            if any_fixed:
                 # Eliminate the fixed variables: identity rows/columns, their values in the rhs.
-                mask = free.astype(float)
-                Hm = H * mask[:, None] * mask[None, :] + np.diag(fixed.astype(float))
+                x_fixed = np.where(at_lower, lo, np.where(at_upper, hi, 0.0))
+                free = ~fixed
+                Hm = H * np.outer(free, free)
+                Hm[fixed, fixed] = 1.0
                 rhs = np.where(fixed, x_fixed, -(g + H @ x_fixed))
             else:
                 Hm, rhs = H, -g
-            try:
-                x = np.linalg.solve(Hm, rhs)
-            except np.linalg.LinAlgError:
+            _, x, info = lapack.dposv(Hm, rhs)
+            if info != 0 or not np.all(np.isfinite(x)):
                 return None
-            if not np.all(np.isfinite(x)):
-                return None
-            x = np.where(fixed, x_fixed, x)
+            if any_fixed:
+                x = np.where(fixed, x_fixed, x)
             grad = H @ x + g
             release_lower = at_lower & (grad < -1e-9)
             release_upper = at_upper & (grad > 1e-9)
-            new_lower = free & (x < lo)
-            new_upper = free & (x > hi)
-            if not (release_lower.any() or release_upper.any() or new_lower.any() or new_upper.any()):
+            new_lower = ~fixed & (x < lo)
+            new_upper = ~fixed & (x > hi)
+            if not (release_lower | release_upper | new_lower | new_upper).any():
                 self._at_lower, self._at_upper = at_lower, at_upper
                 return x
             at_lower = (at_lower & ~release_lower) | new_lower
