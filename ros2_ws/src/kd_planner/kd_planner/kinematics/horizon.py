@@ -332,6 +332,21 @@ def _row_matrix(rows: list[tuple[int, int, int]], shape: tuple[int, int], fixed:
     return Ct.reshape(t_count * nv, len(rows))
 
 
+def _fix_in_band(ab: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    """Copy of the upper band storage with the rows and columns of the variables ``fixed`` (flat
+    indices) replaced by those of the identity."""
+    kd = ab.shape[0] - 1
+    n = ab.shape[1]
+    out = ab.copy()
+    out[:, fixed] = 0.0  # columns: H[i, p], i <= p
+    d = np.arange(1, kd + 1)
+    cols = fixed[:, None] + d[None, :]  # row p: H[p, p + d] at ab[kd - d, p + d]
+    valid = cols < n
+    out[np.broadcast_to(kd - d, cols.shape)[valid], cols[valid]] = 0.0
+    out[kd, fixed] = 1.0
+    return out
+
+
 def solve_banded_qp(
     ne: BandedNormalEquations,
     lo: np.ndarray,
@@ -360,11 +375,11 @@ def solve_banded_qp(
         at_upper = warm.at_upper & np.isfinite(hi) & ~at_lower
         rows = list(warm.rows) if vlo is not None else []
     else:
-        at_lower = np.zeros(shape, dtype=bool)
-        at_upper = np.zeros(shape, dtype=bool)
+        # Cold start: the joints resting on a limit (a zero-width side) are the likely active bounds.
+        at_lower = lo == 0.0
+        at_upper = (hi == 0.0) & ~at_lower
         rows = []
-    nv = shape[1]
-    eye = np.eye(nv, dtype=bool)
+    ab_full: np.ndarray | None = None
     factor_key: bytes | None = None
     factor = np.zeros((0, 0))
     for _ in range(max_rounds):
@@ -372,17 +387,10 @@ def solve_banded_qp(
         x_fixed = np.where(at_lower, lo, np.where(at_upper, hi, 0.0))
         key = np.packbits(fixed).tobytes()
         if key != factor_key:
-            if np.any(fixed):
-                free = (~fixed).astype(float)
-                diag = ne.diag * free[:, :, None] * free[:, None, :]
-                diag[:, eye] += fixed
-                sub1 = ne.sub1.copy()
-                sub1[1:] *= free[1:, :, None] * free[:-1, None, :]
-                sub2 = ne.sub2.copy()
-                sub2[2:] *= free[2:, :, None] * free[:-2, None, :]
-            else:
-                diag, sub1, sub2 = ne.diag, ne.sub1, ne.sub2
-            factor, info = lapack.dpbtrf(_band_storage(diag, sub1, sub2), lower=0)
+            if ab_full is None:
+                ab_full = _band_storage(ne.diag, ne.sub1, ne.sub2)
+            ab = _fix_in_band(ab_full, np.flatnonzero(fixed)) if np.any(fixed) else ab_full
+            factor, info = lapack.dpbtrf(ab, lower=0)
             if info != 0:
                 return None
             factor_key = key
