@@ -351,3 +351,32 @@ def test_real_motion_is_not_a_state_jump():
     assert not controller._base_jumped(q2, v, 1e-3)
     q2[2] += 0.02
     assert controller._base_jumped(q2, v, 1e-3)
+
+
+@pytest.mark.parametrize("name", ["solo12", "talos"])
+def test_packed_plan_sampling_equals_motion_plan_sample(name):
+    """The controller's packed plan sampling gives ``MotionPlan.sample`` (every field, tol 1e-12),
+    inside the plan, at the knots and clamped outside; flat soles get random orientations (slerp)."""
+    import dataclasses
+
+    from kd_feedback.controller import _PlanData
+
+    robot = load_robot(name)
+    rng = np.random.default_rng(9)
+    plan = trot_plan(robot, knots=21) if name == "solo12" else sway_plan(robot, knots=11)
+    quaternions = rng.normal(size=plan.effector_orientations.shape)
+    quaternions /= np.linalg.norm(quaternions, axis=-1, keepdims=True)
+    plan = dataclasses.replace(
+        plan, effector_orientations=quaternions, torques=rng.normal(size=plan.forces.shape)
+    )
+    data = _PlanData(plan, robot, 0.7)
+    times = np.concatenate([rng.uniform(-0.1, plan.times[-1] + 0.1, 40), plan.times[[0, 3, -1]]])
+    for t in times:
+        expected = plan.sample(float(t))
+        got = data.sample(float(t))
+        for field in expected._fields:
+            a, b = np.asarray(getattr(got, field)), np.asarray(getattr(expected, field))
+            if field == "effector_orientations":  # only flat effectors are interpolated
+                flat = [robot.effector(e).contact == "flat" for e in plan.effectors]
+                a, b = a[flat], b[flat]
+            np.testing.assert_allclose(a, b, atol=1e-12, err_msg=f"{field} at t={t}")

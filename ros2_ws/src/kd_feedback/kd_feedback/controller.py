@@ -78,7 +78,7 @@ import numpy as np
 import pinocchio as pin
 
 from kd_core.errors import InvalidPlan, KdError
-from kd_core.plan import FeedbackGains, MotionPlan, PlanSample, slerp
+from kd_core.plan import FeedbackGains, MotionPlan, PlanSample
 from kd_core.robots import RobotModel
 from kd_core.terrain import Terrain
 from kd_feedback.hid import Contact, DynamicsState, HidSettings, HidSolution, HierarchicalInverseDynamics
@@ -311,6 +311,27 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
+def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> list[float]:
+    """``kd_core.plan.slerp`` (shortest arc, normalized) on Python floats: one quaternion pair costs
+    a few numpy calls less, which counts in the 1 kHz tick."""
+    a = q0.tolist()
+    b = q1.tolist()
+    dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+    if dot < 0.0:
+        b = [-c for c in b]
+        dot = -dot
+    if dot > 0.9995:
+        out = [x + s * (y - x) for x, y in zip(a, b)]
+    else:
+        theta = math.acos(min(dot, 1.0))
+        sin_theta = math.sin(theta)
+        wa = math.sin((1.0 - s) * theta) / sin_theta
+        wb = math.sin(s * theta) / sin_theta
+        out = [wa * x + wb * y for x, y in zip(a, b)]
+    norm = math.sqrt(sum(c * c for c in out))
+    return [c / norm for c in out]
+
+
 def _norm(x: np.ndarray) -> float:
     return math.sqrt(float(x @ x))
 
@@ -396,14 +417,14 @@ class _PlanData:
         out = {name: row[cols].reshape(shape) for name, cols, shape in self._layout}
         orientations = plan.effector_orientations[i].copy()
         for k in self._flat_indices:
-            orientations[k] = slerp(plan.effector_orientations[i, k], plan.effector_orientations[j, k], s)
+            orientations[k] = _slerp(plan.effector_orientations[i, k], plan.effector_orientations[j, k], s)
         if self._phases:
             active = np.zeros(len(plan.effectors), dtype=bool)
             active[self._owners[(self._starts <= t) & (t <= self._ends)]] = True
         else:
             active = plan.contact_active[i if s < 0.5 else j].copy()
         q = out["q"]
-        q[3:7] = slerp(plan.q[i, 3:7], plan.q[j, 3:7], s)
+        q[3:7] = _slerp(plan.q[i, 3:7], plan.q[j, 3:7], s)
         sample = PlanSample(
             t=float(t),
             com=out["com"],
@@ -482,6 +503,7 @@ class Controller:
         fc = self.settings.lowpass_cutoff_hz
         self._alpha = 1.0 if fc <= 0.0 else self.settings.dt / (self.settings.dt + 1.0 / (2.0 * math.pi * fc))
         self._feet = [e for e in robot.end_effectors if e.role == "foot"]
+        self._neg_tau_max = -np.asarray(robot.tau_max, dtype=float)
         self._terrain: Terrain | None = None  # of the last plan: where airborne feet land
 
     # -- commands ------------------------------------------------------------------------------
@@ -610,8 +632,8 @@ class Controller:
         errors: tuple[float, float, float],
         v: np.ndarray,
     ) -> TickReport:
-        if solution.success and np.all(np.isfinite(solution.tau)):
-            tau = np.clip(solution.tau, -self.robot.tau_max, self.robot.tau_max)
+        if solution.success and np.isfinite(solution.tau).all():
+            tau = np.minimum(np.maximum(solution.tau, self._neg_tau_max), self.robot.tau_max)
             self._last_tau = tau
             self._fail_streak = 0
             fallback = False
@@ -667,7 +689,7 @@ class Controller:
         active = sample.contact_active
         hdot_plan = np.zeros(6)
         hdot_plan[:3] = self.mass * GRAVITY
-        if np.any(active):
+        if active.any():
             forces = sample.forces[active]
             hdot_plan[:3] += forces.sum(axis=0)
             arms = sample.cops[active] - sample.com

@@ -76,7 +76,7 @@ from kd_feedback.hid.base import Constraint, ContactRows, Task
 from kd_feedback.hid.base_orientation import BaseOrientationTask
 from kd_feedback.hid.center_of_pressure import CenterOfPressure
 from kd_feedback.hid.contact_force import ContactForceTask
-from kd_feedback.hid.floating_base import FloatingBaseDynamics, recover_torques
+from kd_feedback.hid.floating_base import FloatingBaseDynamics
 from kd_feedback.hid.friction_cone import FrictionCone
 from kd_feedback.hid.joint_posture import JointPostureTask
 from kd_feedback.hid.layout import Contact, VariableLayout
@@ -195,6 +195,7 @@ class _Problem:
                 self.hard_rows.append((constraint, slice(r, r + n), isinstance(constraint, ContactRows)))
                 r += n
         self.n_in = n_in = r
+        self.torque_rows = next(rows for c, rows, _ in self.hard_rows if isinstance(c, TorqueLimits))
         self.rows_contacts: tuple[Contact, ...] | None = None  # contacts of the contact-only rows in C
         self.C = np.zeros((n_in, nx))
         self.l = np.zeros(n_in)
@@ -400,10 +401,10 @@ class HierarchicalInverseDynamics:
         if n_act:
             z = solution[nx + n_eq :]  # multipliers: >= 0 at an upper bound, <= 0 at a lower one
             upper = problem.active_upper
-            if np.any(z[upper] < -tolerance) or np.any(z[~upper] > tolerance):
+            if (z[upper] < -tolerance).any() or (z[~upper] > tolerance).any():
                 return None
             stationarity += rows.T @ z
-        if not float(np.max(np.abs(stationarity))) <= tolerance * max(1.0, float(np.max(np.abs(g)))):
+        if not float(np.abs(stationarity).max()) <= tolerance * max(1.0, float(np.abs(g).max())):
             return None  # also catches NaN
         violation = self._violation(problem, A, b, x)
         if not violation <= tolerance:
@@ -449,10 +450,10 @@ class HierarchicalInverseDynamics:
     @staticmethod
     def _violation(problem: _Problem, A: np.ndarray, b: np.ndarray, x: np.ndarray) -> float:
         """Largest violation of A x = b and of the hard inequalities at x."""
-        worst = float(np.max(np.abs(A @ x - b)))
+        worst = float(np.abs(A @ x - b).max())
         if problem.n_in:
             Cx = problem.C @ x
-            worst = max(worst, float(np.max(problem.l - Cx)), float(np.max(Cx - problem.u)))
+            worst = max(worst, float((problem.l - Cx).max()), float((Cx - problem.u).max()))
         return worst
 
     def _solve_qp(self, problem: _Problem, level: int, H, g, A, b, guess=None, cold=False):  # type: ignore[no-untyped-def]
@@ -505,16 +506,15 @@ class HierarchicalInverseDynamics:
         layout.update(state)
         self.friction_cone.set_contacts(contacts)
         self.center_of_pressure.set_contacts(contacts)
-        A0, b0 = self.floating_base.compute_qp_equalities(state, layout)
+        A2, b2 = problem.A2, problem.b2
+        A0, b0 = A2[:6], b2[:6]  # the floating-base rows head the level-2 equalities
+        self.floating_base.fill_qp_equalities(state, layout, A0, b0)
         self.build_hard_rows(state, layout, problem, contacts)
         iterations = 0
         status = "solved"
         success = True
         nv = layout.nv
 
-        A2, b2 = problem.A2, problem.b2
-        A2[:6] = A0
-        b2[:6] = b0
         stance_target = np.zeros(0)
         if layout.n_force:
             stance_target = self.stance_acceleration.compute_target(state, layout)
@@ -580,10 +580,11 @@ class HierarchicalInverseDynamics:
             x = res2.x.copy()
             if res2.info.status != _SOLVED:
                 success, status = False, f"level 2: {res2.info.status.name}"
-        tau = recover_torques(state, layout, x)
+        tau = problem.C[problem.torque_rows] @ x  # τ = T x + t₀, T: the torque-limit rows (torque_map)
+        tau += state.nle[6:]
 
         # Checks on the returned solution (cheap: a few matrix-vector products).
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             success, status, violation = False, "non-finite solution", float("inf")
         elif exact:
             violation = max(fast_violation, 0.0)  # the fast-path rows include every hard row
@@ -599,7 +600,7 @@ class HierarchicalInverseDynamics:
         r2 = state.A @ x[:nv] + state.dA_v - self.momentum.reference
         momentum_residual = math.sqrt(float(r2 @ r2)) / self.mass
         limit = self.torque_limits.tau_max
-        torque_saturated = bool(np.any(np.abs(tau) >= limit * (1.0 - s.saturation_tolerance)))
+        torque_saturated = bool((np.abs(tau) >= limit * (1.0 - s.saturation_tolerance)).any())
         # In flight the momentum rate is gravity whatever the reference: not a saturation.
         saturated = (
             torque_saturated

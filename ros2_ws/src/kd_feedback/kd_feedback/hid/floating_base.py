@@ -38,10 +38,16 @@ class FloatingBaseDynamics(Constraint):
             buffers = (np.zeros((6, layout.nx)), np.zeros(6))
             self._buffers[layout.key] = buffers
         A, b = buffers
-        A[:, : layout.nv] = state.M[:6]
-        A[:, layout.nv :] = -layout.Jc[:, :6].T
-        b[:] = -state.nle[:6]
+        self.fill_qp_equalities(state, layout, A, b)
         return A, b
+
+    def fill_qp_equalities(
+        self, state: DynamicsState, layout: VariableLayout, A: np.ndarray, b: np.ndarray
+    ) -> None:
+        """Write the six rows into A (6, nx) and b (6,) (views of the cascade's stacked equalities)."""
+        A[:, : layout.nv] = state.M[:6]
+        np.negative(layout.Jc[:, :6].T, out=A[:, layout.nv :])
+        np.negative(state.nle[:6], out=b)
 
 
 def torque_map(state: DynamicsState, layout: VariableLayout, T: np.ndarray, t0: np.ndarray) -> None:

@@ -77,6 +77,9 @@ class VariableLayout:
         self.n_force = start - nv
         self.Jc = np.zeros((self.n_force, nv))  # stacked contact Jacobian
         self.dJc_v = np.zeros(self.n_force)  # stacked J̇_c q̇
+        self._rows = [
+            (name, self.force_rows(name), 3 if kind == "point" else 6) for name, kind in zip(stance, kinds)
+        ]
 
     @property
     def key(self) -> tuple:
@@ -88,9 +91,7 @@ class VariableLayout:
         return slice(s.start - self.nv, s.stop - self.nv)
 
     def update(self, state: DynamicsState) -> None:
-        for name in self.stance:
-            rows = self.force_rows(name)
-            dim = rows.stop - rows.start
+        for name, rows, dim in self._rows:
             self.Jc[rows] = state.jacobian(name)[:dim]
             self.dJc_v[rows] = state.bias_acceleration(name)[:dim]
 

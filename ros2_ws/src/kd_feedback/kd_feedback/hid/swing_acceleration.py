@@ -66,11 +66,15 @@ class SwingAccelerationTask(Task):
         if not layout.swing:
             return
         nv = layout.nv
-        J = self.compute_jacobian(state, layout)[:, :nv]
         b = self.compute_target(state, layout)
-        Jw = J.T * self.weight
-        H[:nv, :nv] += Jw @ J
-        g[:nv] -= Jw @ b
+        r = 0
+        for name in layout.swing:  # H += w J_eᵀJ_e, g −= w J_eᵀ b_e per effector, no stacked J
+            k = self.rows(name)
+            J = state.jacobian(name)[:k]
+            Jw = J.T * self.weight
+            H[:nv, :nv] += Jw @ J
+            g[:nv] -= Jw @ b[r : r + k]
+            r += k
 
     def compute_jacobian(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
         J, _ = self._get(layout)
