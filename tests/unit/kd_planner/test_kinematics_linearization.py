@@ -16,6 +16,7 @@ import scipy.sparse as sp
 from kd_core import ContactPhase, ContactPlan, load_robot
 from kd_planner.kinematics import KinematicsSettings, build_kinematic_problem, centroidal_from_configurations
 from kd_planner.kinematics.horizon import (
+    SPEED_ROW,
     BandedNormalEquations,
     apply_step,
     normal_equations,
@@ -280,6 +281,6 @@ def test_banded_qp_with_active_joint_speed_rows_matches_the_interior_point() -> 
     assert y is not None
     dy = y[:, 6:].copy()
     dy[1:] -= y[:-1, 6:]
-    for t, j, _ in sol.rows:
-        assert abs(dy[t, j]) <= 1e-9
+    for t, j, _, kind in sol.rows:
+        assert abs(dy[t, j] if kind == SPEED_ROW else y[t, j]) <= 1e-9
     assert np.all(y[sol.fixed] == 0.0)

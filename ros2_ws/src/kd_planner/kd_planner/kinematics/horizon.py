@@ -45,6 +45,9 @@ class HorizonReport:
     cost_initial: float
     cost_final: float
     qp_failures: int
+    # (N - 1, nv) bounds active in the last QP (a warm start for the next solve), or None.
+    active_lower: np.ndarray | None = None
+    active_upper: np.ndarray | None = None
 
 
 @dataclass
@@ -290,7 +293,7 @@ class BoxQpSolution:
     at_lower: np.ndarray
     at_upper: np.ndarray
     factor: np.ndarray
-    rows: list[tuple[int, int, int]]
+    rows: list[tuple[int, int, int, int]]
     Y: np.ndarray | None = None
     S: np.ndarray | None = None
 
@@ -311,25 +314,47 @@ class BoxQpSolution:
         return np.where(fixed, 0.0, x)
 
 
-def _row_values(x: np.ndarray, rows: list[tuple[int, int, int]]) -> np.ndarray:
-    """c_r x = x[t, 6 + j] - x[t - 1, 6 + j] (x[-1] = 0) of the joint-speed rows r = (t, j, side);
-    x (T, nv, ...) gives (m_a, ...)."""
+# A working-set row (t, j, side, kind): kind SPEED_ROW is the joint-speed row
+# x[t, 6 + j] - x[t - 1, 6 + j] (x[-1] = 0); kind BOUND_ROW the bound on x[t, j] of a variable
+# fixed after the last factorization. side +1: at its upper value, -1: at its lower value.
+SPEED_ROW = 0
+BOUND_ROW = 1
+Row = tuple[int, int, int, int]
+
+
+def _row_values(x: np.ndarray, rows: list[Row]) -> np.ndarray:
+    """c_r x of the working-set rows; x (T, nv, ...) gives (m_a, ...)."""
     t = np.array([r[0] for r in rows])
-    j = np.array([r[1] for r in rows]) + 6
-    has_prev = (t >= 1).astype(float).reshape((-1,) + (1,) * (x.ndim - 2))
+    speed = np.array([r[3] == SPEED_ROW for r in rows])
+    j = np.array([r[1] for r in rows]) + 6 * speed
+    has_prev = (speed & (t >= 1)).astype(float).reshape((-1,) + (1,) * (x.ndim - 2))
     return x[t, j] - has_prev * x[np.maximum(t - 1, 0), j]
 
 
-def _row_matrix(rows: list[tuple[int, int, int]], shape: tuple[int, int], fixed: np.ndarray) -> np.ndarray:
-    """Dense C_a^T (n, m_a) of the active rows, zero on the fixed variables."""
+def _row_matrix(rows: list[Row], shape: tuple[int, int], fixed: np.ndarray) -> np.ndarray:
+    """Dense C_a^T (n, m_a) of the working-set rows, zero on the factor's fixed variables."""
     t_count, nv = shape
     Ct = np.zeros((t_count, nv, len(rows)))
-    for i, (t, j, _) in enumerate(rows):
+    for i, (t, j, _, kind) in enumerate(rows):
+        if kind == BOUND_ROW:
+            Ct[t, j, i] = 1.0
+            continue
         Ct[t, 6 + j, i] = 1.0
         if t >= 1:
             Ct[t - 1, 6 + j, i] = -1.0
     Ct[fixed] = 0.0
     return Ct.reshape(t_count * nv, len(rows))
+
+
+def _row_gradient(grad: np.ndarray, rows: list[Row], lam: np.ndarray) -> None:
+    """grad += C_a^T lambda (in place)."""
+    for (t, j, _, kind), mult in zip(rows, lam):
+        if kind == BOUND_ROW:
+            grad[t, j] += mult
+            continue
+        grad[t, 6 + j] += mult
+        if t >= 1:
+            grad[t - 1, 6 + j] -= mult
 
 
 def _fix_in_band(ab: np.ndarray, fixed: np.ndarray) -> np.ndarray:
@@ -354,30 +379,34 @@ def solve_banded_qp(
     vlo: np.ndarray | None = None,
     vhi: np.ndarray | None = None,
     warm: BoxQpSolution | None = None,
-    max_rounds: int = 16,
+    max_rounds: int = 24,
+    max_bound_rows: int = 48,
 ) -> BoxQpSolution | None:
     """min 1/2 x^T H x + g^T x s.t. lo <= x <= hi (T, nv) and, with vlo/vhi (T, nj),
     vlo <= x[t, 6:] - x[t-1, 6:] <= vhi (x[-1] = 0), H block banded (the QP of (18)).
 
-    Primal active-set method. Fixed variables are eliminated by replacing their
-    rows and columns of H with the identity (the band survives, so a change of
-    the fixed set costs one banded Cholesky); active joint-speed rows enter
-    through their Schur complement S = C H_f^-1 C^T (one multi-column banded
-    back-substitution). Violated bounds/rows are added, those whose multiplier
-    has the wrong sign released, until nothing changes. ``warm`` (the previous
-    sequential iteration's solution) gives the first working set. Returns None
-    when it does not settle or a factorization fails (the caller falls back to
-    the interior point).
+    Primal active-set method. The variables fixed at a bound are eliminated by
+    replacing their rows and columns of H with the identity (the band survives:
+    one banded Cholesky); active joint-speed rows, and bounds that become active
+    after that factorization (up to ``max_bound_rows``), enter through their Schur
+    complement S = C H_f^-1 C^T (one multi-column banded back-substitution), so
+    adding constraints does not refactorize; releasing a factorized bound does.
+    Violated bounds/rows are added, those whose multiplier has the wrong sign
+    released, until nothing changes. ``warm`` (the previous sequential
+    iteration's solution) gives the first working set. Returns None when it does
+    not settle or a factorization fails (the caller falls back to the interior point).
     """
     shape = lo.shape
     if warm is not None and warm.at_lower.shape == shape:
+        # (a wrong guess costs rounds, never correctness)
         at_lower = warm.at_lower & np.isfinite(lo)
         at_upper = warm.at_upper & np.isfinite(hi) & ~at_lower
-        rows = list(warm.rows) if vlo is not None else []
+        rows = [r for r in warm.rows if r[3] == SPEED_ROW] if vlo is not None else []
     else:
-        # Cold start: the joints resting on a limit (a zero-width side) are the likely active bounds.
-        at_lower = lo == 0.0
-        at_upper = (hi == 0.0) & ~at_lower
+        # Cold start: the joints resting on a limit (a zero-width side) that the gradient at
+        # x = 0 pushes against it are the likely active bounds.
+        at_lower = (lo == 0.0) & (ne.g > 0.0)
+        at_upper = (hi == 0.0) & (ne.g < 0.0) & ~at_lower
         rows = []
     ab_full: np.ndarray | None = None
     factor_key: bytes | None = None
@@ -413,8 +442,14 @@ def solve_banded_qp(
             if info != 0:
                 return None
             S = _row_values(Y.reshape(shape + (len(rows),)), rows)
-            assert vlo is not None and vhi is not None
-            target = np.array([vhi[t, j] if side > 0 else vlo[t, j] for t, j, side in rows])
+            target = np.array(
+                [
+                    (hi[t, j] if side > 0 else lo[t, j])
+                    if kind == BOUND_ROW
+                    else (vhi[t, j] if side > 0 else vlo[t, j])  # type: ignore[index]
+                    for t, j, side, kind in rows
+                ]
+            )
             try:
                 lam = np.linalg.solve(S, _row_values(x, rows) - target)
             except np.linalg.LinAlgError:
@@ -423,30 +458,47 @@ def solve_banded_qp(
             if not np.all(np.isfinite(x)):
                 return None
         grad = ne.matvec(x) + ne.g
-        for (t, j, _), mult in zip(rows, lam):
-            grad[t, 6 + j] += mult
-            if t >= 1:
-                grad[t - 1, 6 + j] -= mult
+        _row_gradient(grad, rows, lam)
         release_lower = at_lower & (grad < -1e-9)
         release_upper = at_upper & (grad > 1e-9)
-        new_lower = ~fixed & (x < lo - 1e-12)
-        new_upper = ~fixed & (x > hi + 1e-12)
         keep = [r for r, mult in zip(rows, lam) if mult * r[2] >= -1e-9]
         changed = len(keep) != len(rows)
+        held = fixed.copy()
+        for t, j, _, kind in keep:
+            if kind == BOUND_ROW:
+                held[t, j] = True
+        new_lower = ~held & (x < lo - 1e-12)
+        new_upper = ~held & (x > hi + 1e-12)
+        for side, new in ((-1, new_lower), (1, new_upper)):
+            for t, j in zip(*np.nonzero(new)):
+                keep.append((int(t), int(j), side, BOUND_ROW))
+                changed = True
         if vlo is not None and vhi is not None:
             speed = x[:, 6:].copy()
             speed[1:] -= x[:-1, 6:]
-            present = {(t, j) for t, j, _ in rows}
+            present = {(t, j) for t, j, _, kind in rows if kind == SPEED_ROW}
             for side, bad in ((1, speed > vhi + 1e-12), (-1, speed < vlo - 1e-12)):
                 for t, j in zip(*np.nonzero(bad)):
                     if (int(t), int(j)) not in present:
-                        keep.append((int(t), int(j), side))
+                        keep.append((int(t), int(j), side, SPEED_ROW))
                         changed = True
-        if not (changed or release_lower.any() or release_upper.any() or new_lower.any() or new_upper.any()):
-            return BoxQpSolution(x, at_lower, at_upper, factor, rows, Y, S)
+        released = bool(release_lower.any() or release_upper.any())
+        if not (changed or released):
+            # Report every active bound in the masks (bound rows folded in).
+            out_lower, out_upper = at_lower.copy(), at_upper.copy()
+            for t, j, side, kind in rows:
+                if kind == BOUND_ROW:
+                    (out_upper if side > 0 else out_lower)[t, j] = True
+            return BoxQpSolution(x, out_lower, out_upper, factor, rows, Y, S)
+        at_lower = at_lower & ~release_lower
+        at_upper = at_upper & ~release_upper
+        bound_rows = [r for r in keep if r[3] == BOUND_ROW]
+        if released or len(bound_rows) > max_bound_rows:
+            # A refactorization anyway: fold the bound rows into the fixed set.
+            for t, j, side, _ in bound_rows:
+                (at_upper if side > 0 else at_lower)[t, j] = True
+            keep = [r for r in keep if r[3] == SPEED_ROW]
         rows = keep
-        at_lower = (at_lower & ~release_lower) | new_lower
-        at_upper = (at_upper & ~release_upper) | new_upper
     return None
 
 
@@ -531,8 +583,16 @@ def _speed_fraction(x: np.ndarray, d: np.ndarray, vlo: np.ndarray, vhi: np.ndarr
     return float(np.clip(min(np.min(up), np.min(down)), 0.0, 1.0))
 
 
-def solve_horizon(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray, HorizonReport]:
+def solve_horizon(
+    problem: KinematicProblem,
+    q: np.ndarray,
+    active: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, HorizonReport]:
     """Problem (18) from the trajectory q (N, nq); returns the improved q and the report.
+
+    ``active`` = (at_lower, at_upper), (N - 1, nv) masks of the bounds expected
+    active (the per-knot IK's last QPs, or a previous horizon solve), warm-starts
+    the first QP's active set.
 
     Each sequential iteration linearizes at q, solves the QP for the step x and
     then refines it with up to ``HORIZON_CORRECTIONS`` chord corrections: with
@@ -557,6 +617,8 @@ def solve_horizon(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray,
     knots = np.arange(1, problem.num_knots)
     nv = problem.nv
     warm: BoxQpSolution | None = None
+    if active is not None and active[0].shape == (problem.num_knots - 1, nv):
+        warm = BoxQpSolution(np.zeros((0, nv)), active[0], active[1], np.zeros((0, 0)), [])
     for _ in range(s.horizon_max_iterations):
         lin = linearize(problem, q, knots)
         damping = damping_scale * s.damping
@@ -594,7 +656,8 @@ def solve_horizon(problem: KinematicProblem, q: np.ndarray) -> tuple[np.ndarray,
         q, cost = candidate, new_cost
         if decrease < s.horizon_tolerance:
             break
-    return q, HorizonReport(iterations, float(cost0 or 0.0), float(cost), failures)
+    masks = (warm.at_lower, warm.at_upper) if warm is not None else (None, None)
+    return q, HorizonReport(iterations, float(cost0 or 0.0), float(cost), failures, *masks)
 
 
 def _corrected_step(

@@ -34,6 +34,9 @@ class IterativeIkReport:
 
     iterations: np.ndarray  # (N,) int
     qp_failures: int
+    # (N, nv) bounds active in the last QP of each knot (row 0: none), a warm start for (18).
+    active_lower: np.ndarray | None = None
+    active_upper: np.ndarray | None = None
 
 
 class KnotQpSolver:
@@ -73,6 +76,15 @@ class KnotQpSolver:
         self._qp.solve()
         ok = self._qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
         return np.array(self._qp.results.x), bool(ok)
+
+    @property
+    def active_lower(self) -> np.ndarray:
+        """(n,) variables at their lower bound in the last active-set solution."""
+        return self._at_lower.copy()
+
+    @property
+    def active_upper(self) -> np.ndarray:
+        return self._at_upper.copy()
 
     def solve(
         self, H: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray
@@ -157,6 +169,8 @@ def solve_iterative_ik(
     v_prev = problem.v0
     damping = s.damping * np.eye(nv)
     qp = KnotQpSolver(nv)
+    active_lower = np.zeros((n, nv), dtype=bool)
+    active_upper = np.zeros((n, nv), dtype=bool)
     for t in range(1, n):
         if q_init is not None:
             q[t] = q_init[t]
@@ -188,4 +202,5 @@ def solve_iterative_ik(
             if np.max(np.abs(dq)) < s.ik_tolerance:
                 break
         v_prev = problem.velocity(q[t - 1], q[t], t)
-    return q, IterativeIkReport(iterations=iterations, qp_failures=failures)
+        active_lower[t], active_upper[t] = qp.active_lower, qp.active_upper
+    return q, IterativeIkReport(iterations, failures, active_lower, active_upper)

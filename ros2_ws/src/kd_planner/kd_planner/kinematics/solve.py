@@ -286,12 +286,19 @@ def solve_kinematics(
     horizon_iterations = 0
     failures = ik_report.qp_failures
 
+    # Bounds active at the starting point of each (18) solve: the IK's, then the previous solve's.
+    active = None
+    if ik_report.active_lower is not None and ik_report.active_upper is not None:
+        active = (ik_report.active_lower[1:], ik_report.active_upper[1:])
+
     def whole_body(p: KinematicProblem, q_start: np.ndarray) -> np.ndarray:
-        nonlocal horizon_iterations, failures
+        nonlocal horizon_iterations, failures, active
         if settings.horizon and settings.horizon_max_iterations > 0:
-            q_new, rep = solve_horizon(p, q_start)
+            q_new, rep = solve_horizon(p, q_start, active)
             horizon_iterations += rep.iterations
             failures += rep.qp_failures
+            if rep.active_lower is not None and rep.active_upper is not None:
+                active = (rep.active_lower, rep.active_upper)
             return q_new
         q_new, rep_ik = solve_iterative_ik(p, q_start)
         failures += rep_ik.qp_failures
