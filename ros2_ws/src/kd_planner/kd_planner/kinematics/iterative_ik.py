@@ -201,6 +201,11 @@ def solve_iterative_ik(
             iterations[t] = k + 1
             if np.max(np.abs(dq)) < s.ik_tolerance:
                 break
+            # The same test on the decrease the Gauss-Newton model predicts for this step: when
+            # it is below the tolerance, the next linearization would only confirm the stop.
+            predicted = -(2.0 * float(g @ dq) + float(dq @ (H @ dq)))
+            if predicted < cost_tolerance * max(cost - predicted, 1e-12):
+                break
         v_prev = problem.velocity(q[t - 1], q[t], t)
         active_lower[t], active_upper[t] = qp.active_lower, qp.active_upper
     return q, IterativeIkReport(iterations, failures, active_lower, active_upper)
