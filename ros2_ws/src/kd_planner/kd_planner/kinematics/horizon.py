@@ -705,7 +705,7 @@ def _gradient(lin: Linearization, residual: np.ndarray) -> np.ndarray:
     assert lin.J0 is not None and lin.J1 is not None and lin.J2 is not None
     m1 = lin.J1.shape[1]
     nv = lin.J2.shape[1]
-    g = np.einsum("kji,kj->ki", lin.J0, residual)
-    g[:-1] += np.einsum("kji,kj->ki", lin.J1[1:], residual[1:, -m1:])
-    g[:-2] += np.einsum("kji,kj->ki", lin.J2[2:], residual[2:, -nv:])
+    g = (residual[:, None, :] @ lin.J0)[:, 0]
+    g[:-1] += (residual[1:, None, -m1:] @ lin.J1[1:])[:, 0]
+    g[:-2] += (residual[2:, None, -nv:] @ lin.J2[2:])[:, 0]
     return g
