@@ -69,6 +69,18 @@ def test_optimum_equals_enumeration(seed: int) -> None:
     assert program.max_violation(res.x, program.bounds_vector(xb, xb)) < 1e-6
 
 
+@pytest.mark.parametrize("seed", [4, 5])
+def test_sos_branching_with_any_key_order_is_exact(seed: int) -> None:
+    """The split of a group along its keys partitions the assignments whatever the order."""
+    program, options = _assignment_problem(seed, groups=3, options=5)
+    rng = np.random.default_rng(seed)
+    program.group_keys = [list(rng.permutation(options).astype(float)) for _ in program.groups]
+    res = solve_branch_and_bound(program, BranchAndBoundSettings(absolute_gap=GAP, relative_gap=GAP))
+    assert res.status == "optimal"
+    assert res.objective == pytest.approx(_enumerate(program, options), abs=1e-5, rel=1e-5)
+    assert res.bound <= res.objective + 1e-9
+
+
 def test_node_limit_returns_incumbent_with_gap() -> None:
     program, _ = _assignment_problem(5, groups=4, options=4)
     full = solve_branch_and_bound(program, BranchAndBoundSettings(absolute_gap=GAP, relative_gap=GAP))

@@ -97,6 +97,72 @@ def test_optimum_equals_exhaustive_enumeration(talos, model: str, formulation: s
     assert result.bound <= result.objective + 1e-9
 
 
+def _first_steps(contacts: int):
+    sc = load_scenario("stepping_stones")
+    return sc, replace(sc.sequence, contacts=sc.sequence.contacts[:contacts])
+
+
+@pytest.mark.parametrize("model", ["none", "single_iteration"])
+def test_compatibility_cuts_keep_the_enumerated_optimum(talos, model: str) -> None:
+    """Enumeration over the plain formulation (no pruning, no cuts) = the planner (pruning + cuts)."""
+    sc, sequence = _first_steps(5)
+    settings = replace(sc.settings, dynamics_model=model, relative_gap=1e-6, absolute_gap=1e-7)
+    plain = build_contact_problem(sc.terrain, talos, sequence, settings, compatibility_cuts=False)
+    cut = build_contact_problem(sc.terrain, talos, sequence, settings)
+    assert sum(map(len, cut.candidates.values())) < sum(map(len, plain.candidates.values()))
+    best = _enumerate(plain)
+    result = plan_contacts(sc.terrain, talos, sequence, settings)
+    assert result.status == "optimal"
+    assert result.objective == pytest.approx(best, rel=1e-5, abs=1e-6)
+
+
+def test_pruned_surfaces_are_infeasible_choices(talos) -> None:
+    """Every surface the compatibility pruning removes makes the plain program infeasible when forced."""
+    from kd_planner.contacts.branch_and_bound import BranchAndBoundSettings, solve_branch_and_bound
+
+    sc = load_scenario("stepping_stones")
+    settings = replace(sc.settings, dynamics_model="none")
+    plain = build_contact_problem(sc.terrain, talos, sc.sequence, settings, compatibility_cuts=False)
+    cut = build_contact_problem(sc.terrain, talos, sc.sequence, settings)
+    removed = [(n, r) for n in cut.candidates for r in plain.candidates[n] if r not in cut.candidates[n]]
+    assert removed
+
+    def infeasible(assignment: dict[int, int]) -> bool:
+        try:
+            forced = build_contact_problem(
+                sc.terrain,
+                talos,
+                sc.sequence,
+                settings,
+                fixed_assignment=assignment,
+                compatibility_cuts=False,
+            )
+        except InfeasibleProblem:
+            return True
+        res = solve_branch_and_bound(forced.program, BranchAndBoundSettings(node_limit=300))
+        assert res.status in ("infeasible", "optimal", "node_limit")
+        return res.status == "infeasible"
+
+    contacts = sc.sequence.contacts
+    for n, r in removed:
+        # some related foot (previous / next step, or in contact at the same time) has no surface
+        # that works together with r: every pair (r, r') is infeasible in the plain program
+        related = [
+            m
+            for m in plain.candidates
+            if m != n
+            and (
+                sc.sequence.previous_contact(m) == n
+                or sc.sequence.previous_contact(n) == m
+                or (contacts[m].t_start < contacts[n].t_end and contacts[n].t_start < contacts[m].t_end)
+            )
+        ]
+        assert any(all(infeasible({n: r, m: rm}) for rm in plain.candidates[m]) for m in related), (
+            n,
+            sc.terrain.surfaces[r].name,
+        )
+
+
 def test_hull_and_big_m_agree_and_hull_bound_is_tighter(talos) -> None:
     terrain, sequence = _small_walk(2)
     out = {}

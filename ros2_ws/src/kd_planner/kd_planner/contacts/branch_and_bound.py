@@ -162,36 +162,74 @@ def _round_groups(program: MixedIntegerConicProgram, xb: np.ndarray) -> np.ndarr
     return out
 
 
-def _branching_choice(
+def _branch(
     program: MixedIntegerConicProgram,
     xb: np.ndarray,
     lower: np.ndarray,
     upper: np.ndarray,
     fractionality: np.ndarray,
     tol: float,
-) -> tuple[int, float]:
-    """Binary to branch on and the value the dive fixes first.
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The two child boxes of a node, the one to dive into first.
 
-    Group (GUB) rule: among the groups that are not integral, take the most
-    undecided one (largest 1 - max_r H_r; ties to the earliest contact) and
-    branch on its leading binary, diving with it fixed to 1 (the contact is
-    then placed) and leaving "= 0" for later. Binaries outside groups fall
-    back to the most fractional one, diving towards its rounding.
+    Group rule: among the groups that are not integral, take the most undecided one (largest
+    1 - max_r H_r; ties to the earliest contact, whose choice constrains every later one). Its free
+    binaries, ordered by the group's keys (the surfaces along the walking direction), are split
+    where the relaxation's weight is halved (SOS1 branching): one child forbids the binaries below
+    the split, the other those above, so both children exclude the relaxed solution and every
+    integral assignment stays in one of them. The dive keeps the heavier side. A group with a single
+    fractional binary (an at-most-one group) branches on it, H = 1 or 0; binaries outside groups
+    fall back to the most fractional one, diving towards its rounding.
     """
-    best_score, best_j = -1.0, -1
-    for positions, _ in program.groups:
-        idx = np.array(positions, dtype=int)
+    best_score, best_group = -1.0, -1
+    for gi, (positions, _) in enumerate(program.groups):
+        idx = np.asarray(positions, dtype=int)
         free = idx[lower[idx] < upper[idx]]
         if free.size == 0 or float(np.max(fractionality[idx])) <= tol:
             continue
-        leader = int(free[np.argmax(xb[free])])
-        score = 1.0 - float(xb[leader])
+        score = 1.0 - float(np.max(xb[free]))
         if score > best_score + 1e-9:
-            best_score, best_j = score, leader
-    if best_j >= 0:
-        return best_j, 1.0
-    j = int(np.argmax(fractionality))
-    return j, 1.0 if xb[j] >= 0.5 else 0.0
+            best_score, best_group = score, gi
+
+    def fix(indices: np.ndarray, value: float) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = lower.copy(), upper.copy()
+        lo[indices] = value
+        hi[indices] = value
+        return lo, hi
+
+    if best_group >= 0:
+        idx = np.asarray(program.groups[best_group][0], dtype=int)
+        keys = (
+            np.asarray(program.group_keys[best_group], dtype=float)
+            if program.group_keys
+            else np.arange(idx.size, dtype=float)
+        )
+        order = np.argsort(keys, kind="stable")
+        idx = idx[order]
+        free = idx[lower[idx] < upper[idx]]
+        weight = np.clip(xb[free], 0.0, 1.0)
+        if int(np.count_nonzero(weight > tol)) >= 2:
+            cum = np.cumsum(weight)
+            total = float(cum[-1])
+            best_split, best_err = -1, np.inf
+            for split in range(1, free.size):
+                left = float(cum[split - 1])
+                if left <= tol or total - left <= tol:
+                    continue
+                err = abs(left - 0.5 * total)
+                if err < best_err:
+                    best_split, best_err = split, err
+            left_set, right_set = free[:best_split], free[best_split:]
+            keep_left, keep_right = fix(right_set, 0.0), fix(left_set, 0.0)
+            if float(cum[best_split - 1]) >= 0.5 * total:
+                return [keep_left, keep_right]
+            return [keep_right, keep_left]
+        j = np.array([int(free[np.argmax(xb[free])])])
+        toward = 1.0 if float(xb[j[0]]) >= 0.5 else 0.0
+        return [fix(j, toward), fix(j, 1.0 - toward)]
+    j = np.array([int(np.argmax(fractionality))])
+    toward = 1.0 if float(xb[j[0]]) >= 0.5 else 0.0
+    return [fix(j, toward), fix(j, 1.0 - toward)]
 
 
 def solve_branch_and_bound(
@@ -300,12 +338,7 @@ def solve_branch_and_bound(
             if close_enough(bound):
                 pruned_bound = min(pruned_bound, bound)
                 continue
-        j, toward = _branching_choice(program, xb, lower, upper, fractionality, tol)
-        children = []
-        for v in (toward, 1.0 - toward):
-            lo, hi = lower.copy(), upper.copy()
-            lo[j] = hi[j] = v
-            children.append((lo, hi))
+        children = _branch(program, xb, lower, upper, fractionality, tol)
         if settings.dive:
             dive = (bound, depth + 1, children[0][0], children[0][1])
             heapq.heappush(heap, (bound, -(depth + 1), next(counter), children[1][0], children[1][1]))

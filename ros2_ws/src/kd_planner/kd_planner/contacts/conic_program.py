@@ -149,6 +149,8 @@ class MixedIntegerConicProgram:
         binaries: (nb,) indices of binary variables.
         binary_upper_rows, binary_lower_rows: (nb,) rows of ``x_i <= hi`` and ``-x_i <= -lo``.
         groups: lists of positions in ``binaries`` whose sum is 1 (``exact``) or <= 1.
+        group_keys: per group, one order key per position (the branch and bound splits a group
+            into the positions below / above a key, SOS1 branching); empty = the list order.
         names: (n,) variable names (for debugging and the SCIP peer).
         F, g, q_linear, c_linear: the same objective as a sum of squares,
             ||F x + g||^2 + q_linear^T x + c_linear (P = 2 F^T F), for solvers that want
@@ -170,6 +172,7 @@ class MixedIntegerConicProgram:
     g: np.ndarray | None = None
     q_linear: np.ndarray | None = None
     c_linear: float = 0.0
+    group_keys: list[list[float]] = field(default_factory=list)
 
     @property
     def num_variables(self) -> int:
@@ -222,6 +225,7 @@ class ConicProgramBuilder:
         self._quad: list[tuple[Affine, float]] = []
         self._lin: list[tuple[Affine, float]] = []
         self.groups: list[tuple[list[int], bool]] = []
+        self.group_keys: list[list[float]] = []
 
     @property
     def num_variables(self) -> int:
@@ -239,11 +243,20 @@ class ConicProgramBuilder:
                 self._binary.append(start + i)
         return Affine.variables(range(start, start + size))
 
-    def add_group(self, binaries: Affine, exact: bool) -> None:
-        """Declare that the binaries of ``binaries`` sum to 1 (exact) or at most 1."""
+    def add_group(self, binaries: Affine, exact: bool, keys: Sequence[float] | None = None) -> None:
+        """Declare that the binaries of ``binaries`` sum to 1 (exact) or at most 1.
+
+        ``keys`` orders the binaries for branching (e.g. the surfaces along the walking direction);
+        None = their order here.
+        """
         indices = [next(iter(r)) for r in binaries.rows]
         position = {v: i for i, v in enumerate(self._binary)}
         self.groups.append(([position[i] for i in indices], exact))
+        if keys is None:
+            keys = range(len(indices))
+        if len(keys) != len(indices):
+            raise ValueError(f"group of {len(indices)} binaries given {len(keys)} keys")
+        self.group_keys.append([float(k) for k in keys])
         total = binaries.total()
         if exact:
             self.add_equality(total - 1.0)
@@ -377,6 +390,7 @@ class ConicProgramBuilder:
             binary_upper_rows=bound_rows_upper[binaries] if binaries.size else np.zeros(0, dtype=int),
             binary_lower_rows=bound_rows_lower[binaries] if binaries.size else np.zeros(0, dtype=int),
             groups=[(list(g), e) for g, e in self.groups],
+            group_keys=[list(k) for k in self.group_keys],
             names=list(self.names),
             F=sp.csr_matrix((f_vals, (f_rows, f_cols)), shape=(len(g), n)),
             g=np.array(g),

@@ -38,6 +38,18 @@ c^2 + s^2 <= 1 tightens the relaxation. Effector-CoM distance:
 ||p_n - r_k - o_e|| <= l_e at every active knot (for a hand, + M H_{n,0}: an unused hand
 does not constrain the CoM; M is the diameter of the workspace box).
 
+**Surface compatibility (valid inequalities).** Two feet n, m are related when m is the previous
+step of n (p_n - p_m in the reach box) or both are constrained at a common knot
+(||(p_n - o_n) - (p_m - o_m)|| <= l_n + l_m). On the exact bounding boxes of the candidate regions
+(shrunk surface within the reach box), surface r of n and r' of m are compatible when the boxes
+can satisfy the relation. Arc consistency removes the candidates no surface of a related foot
+supports (a surface unreachable from every candidate of the previous step is dropped before
+branching), and for the pairs left H_{n,r} <= sum_{r' compatible with r} H_{m,r'}. Both only remove
+assignments that violate the reach or distance rows, so the optimum is unchanged; the
+inequalities cut fractional points that mix far surfaces of consecutive steps. Aggregates
+p_n = sum_r P_{n,r} and f_{n,k} = sum_r F_{n,r,k} are variables of their own (one equality each):
+the same program with a sparser KKT system.
+
 **Dynamics (light problem (4), Sec. 3.3.2.2)**, point contacts, inscribed
 pyramids |t_i^T f| <= mu/sqrt(2) n^T f:
 
@@ -262,9 +274,179 @@ def _region_feasible(surface: Surface, b_shrunk: np.ndarray, lower: np.ndarray, 
     return bool(res.status == 0)
 
 
+def _region_bounds(
+    surface: Surface, b_shrunk: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """Bounding box of {p : A p <= b', n^T p = d, lower <= p <= upper}, None if it is empty.
+
+    The region is a convex polygon in the surface plane: with p = c + T y (T = in-plane axes),
+    every constraint is a half-plane G_i y <= h_i and the vertices are the feasible pairwise
+    intersections of their boundary lines.
+    """
+    T = surface.rotation[:, :2]
+    c = surface.offset * surface.normal
+    rows = [surface.A @ T]
+    rhs = [b_shrunk - surface.A @ c]
+    for axis in range(3):
+        t = T[axis]
+        if float(np.linalg.norm(t)) < 1e-12:  # the plane is orthogonal to this axis: p[axis] = c[axis]
+            if c[axis] > upper[axis] + 1e-9 or c[axis] < lower[axis] - 1e-9:
+                return None
+            continue
+        rows.append(np.vstack([t, -t]))
+        rhs.append(np.array([upper[axis] - c[axis], c[axis] - lower[axis]]))
+    G = np.vstack(rows)
+    h = np.concatenate(rhs)
+    scale = np.linalg.norm(G, axis=1)
+    G, h = G / scale[:, None], h / scale
+    i, j = np.triu_indices(G.shape[0], 1)
+    det = G[i, 0] * G[j, 1] - G[i, 1] * G[j, 0]
+    ok = np.abs(det) > 1e-12
+    i, j, det = i[ok], j[ok], det[ok]
+    y = np.column_stack([(h[i] * G[j, 1] - h[j] * G[i, 1]) / det, (G[i, 0] * h[j] - G[j, 0] * h[i]) / det])
+    y = y[np.all(y @ G.T <= h + 1e-9, axis=1)]
+    if y.shape[0] == 0:
+        return None
+    points = c + y @ T.T
+    return points.min(axis=0), points.max(axis=0)
+
+
+def _boxes_compatible(
+    a: tuple[np.ndarray, np.ndarray],
+    b: tuple[np.ndarray, np.ndarray],
+    relation: tuple[str, np.ndarray, float],
+) -> bool:
+    """Can p_a in box a and p_b in box b satisfy the relation on p_a - p_b?
+
+    ("box", [lo; hi], 0): lo <= p_a - p_b <= hi; ("ball", shift, radius): ||p_a - p_b - shift|| <= radius.
+    Exact for the boxes, so conservative for the regions they bound.
+    """
+    d_lo, d_hi = a[0] - b[1], a[1] - b[0]
+    kind, data, radius = relation
+    if kind == "box":
+        return bool(np.all(d_lo <= data[1] + 1e-7) and np.all(d_hi >= data[0] - 1e-7))
+    closest = np.clip(data, d_lo, d_hi)
+    return bool(np.linalg.norm(closest - data) <= radius + 1e-7)
+
+
+def _surface_keys(terrain: Terrain, options: list[tuple[int, Affine]]) -> list[float]:
+    """Branching order of one contact's surfaces: their centroids along the axis of largest spread
+    (neighbouring surfaces are similar choices); the "no surface" option of a hand last."""
+    centroids = {r: terrain.surfaces[r].vertices.mean(axis=0) for r, _ in options if r >= 0}
+    if not centroids:
+        return [0.0 for _ in options]
+    pts = np.array(list(centroids.values()))
+    axis = int(np.argmax(pts.max(axis=0) - pts.min(axis=0)))
+    last = float(pts[:, axis].max()) + 1.0
+    return [float(centroids[r][axis]) if r >= 0 else last for r, _ in options]
+
+
 def _describe(sequence: ContactSequence, n: int) -> str:
     c = sequence.contacts[n]
     return f"contact #{n} ({c.effector}, t=[{c.t_start:g}, {c.t_end:g}] s)"
+
+
+_Relation = tuple[str, np.ndarray, float]
+
+
+def _reverse(relation: _Relation) -> _Relation:
+    """The relation on p_b - p_a from the one on p_a - p_b."""
+    kind, data, radius = relation
+    if kind == "box":
+        return kind, np.vstack([-data[1], -data[0]]), radius
+    return kind, -data, radius
+
+
+def _compatible(
+    a: tuple[np.ndarray, np.ndarray] | None, b: tuple[np.ndarray, np.ndarray] | None, relation: _Relation
+) -> bool:
+    """``_boxes_compatible``, keeping a pair whose region box is unknown (None)."""
+    if a is None or b is None:
+        return True
+    return _boxes_compatible(a, b, relation)
+
+
+def _pair_relations(
+    contacts: tuple,
+    free: list[int],
+    previous: dict[int, int | None],
+    is_hand: dict[int, bool],
+    limits: dict[int, EffectorLimits],
+    active: dict[int, list[int]],
+    offsets: dict[str, np.ndarray],
+    use_soc: bool,
+) -> list[tuple[int, int, _Relation]]:
+    """Necessary conditions on p_n - p_m between feet (n free): (n, m, relation on p_n - p_m).
+
+    Successive contacts of a foot: the reach box (for the SOC model, the box of the smallest circle
+    bound |c_j| + d_j, as ``reach_box`` uses). Feet constrained at a common knot k: both lie within
+    l of r_k + o, so ||(p_n - o_n) - (p_m - o_m)|| <= l_n + l_m.
+    """
+    out: list[tuple[int, int, _Relation]] = []
+
+    def constrained(i: int) -> set[int]:
+        return {k for k in active[i] if not (k == 0 and contacts[i].fixed)}
+
+    for n in free:
+        if is_hand[n]:
+            continue
+        p = previous[n]
+        if p is not None and not is_hand[p]:
+            lim = limits[n]
+            if use_soc and lim.circles:
+                radius = min(float(np.linalg.norm(cc)) + d for cc, d in lim.circles)
+                step_lo = np.array([-radius, -radius, lim.step_min[2]])
+                step_hi = np.array([radius, radius, lim.step_max[2]])
+            else:
+                step_lo, step_hi = lim.step_min, lim.step_max
+            out.append((n, p, ("box", np.vstack([step_lo, step_hi]), 0.0)))
+        for m in range(len(contacts)):
+            if m == n or is_hand[m] or (not contacts[m].fixed and m < n):
+                continue
+            if constrained(n) & constrained(m):
+                shift = offsets[contacts[n].effector] - offsets[contacts[m].effector]
+                radius = limits[n].com_distance + limits[m].com_distance
+                out.append((n, m, ("ball", shift, radius)))
+    return out
+
+
+def _propagate_compatibility(
+    sequence: ContactSequence,
+    candidates: dict[int, list[int]],
+    regions: dict[int, dict[int, tuple[np.ndarray, np.ndarray] | None]],
+    relations: list[tuple[int, int, _Relation]],
+    is_hand: dict[int, bool],
+) -> None:
+    """Arc consistency: drop each foot candidate that no candidate of a related foot supports.
+
+    Every contact of a relation is a foot (it must be placed), so a surface of contact a with no
+    compatible surface of contact b is in no feasible assignment. Raises InfeasibleProblem naming
+    the contact left without a surface.
+    """
+    changed = True
+    while changed:
+        changed = False
+        for n, m, relation in relations:
+            for a, b, rel in ((n, m, relation), (m, n, _reverse(relation))):
+                if sequence.contacts[a].fixed or is_hand[a]:
+                    continue
+                b_cands = list(regions[b]) if sequence.contacts[b].fixed else candidates[b]
+                keep = [
+                    r
+                    for r in candidates[a]
+                    if any(_compatible(regions[a][r], regions[b][rb], rel) for rb in b_cands)
+                ]
+                if len(keep) == len(candidates[a]):
+                    continue
+                if not keep:
+                    reason = "reach" if rel[0] == "box" else "CoM distance"
+                    raise InfeasibleProblem(
+                        f"{_describe(sequence, a)} cannot be placed: none of its reachable surfaces is "
+                        f"compatible ({reason} limits) with any surface left for {_describe(sequence, b)}",
+                        status="no_reachable_surface",
+                    )
+                candidates[a] = keep
+                changed = True
 
 
 def validate_inputs(terrain: Terrain, robot: RobotModel, sequence: ContactSequence) -> None:
@@ -303,6 +485,7 @@ def build_contact_problem(
     linearization: Linearization | None = None,
     elastic: bool = False,
     fixed_assignment: dict[int, int] | None = None,
+    compatibility_cuts: bool = True,
 ) -> ContactProblem:
     """Assemble the problem of the module docstring.
 
@@ -313,6 +496,10 @@ def build_contact_problem(
             + rho^2); the contact that needs the largest slack is the one that cannot be placed.
         fixed_assignment: free contact -> the only surface index allowed (-1 = none, hands);
             used to evaluate a given surface choice (exhaustive enumeration, tests).
+        compatibility_cuts: remove the surfaces no choice of a related foot (previous step, foot in
+            contact at the same knot) can reach, and add H_{n,r} <= sum_{r' compatible} H_{m,r'} for
+            the pairs left; valid for every integral assignment, so the optimum is unchanged (off:
+            the plain formulation, to check exactly that).
 
     Raises:
         InvalidSurface, InvalidMotion: unusable input.
@@ -477,6 +664,33 @@ def build_contact_problem(
                 boxes[n] = (np.maximum(lo, vmin), np.minimum(hi, vmax))
         candidates[n] = cands
 
+    # Pairwise surface compatibility (reachability between successive steps of a foot, CoM distance
+    # between feet in contact at the same knot), on exact bounding boxes of each candidate region;
+    # arc consistency removes candidates no choice of the related contact supports, and the
+    # remaining incompatibilities become valid inequalities H_{n,r} <= sum_{r' ~ r} H_{m,r'}.
+    relations: list[tuple[int, int, _Relation]] = []
+    regions: dict[int, dict[int, tuple[np.ndarray, np.ndarray] | None]] = {}
+    if compatibility_cuts and not elastic:
+        relations = _pair_relations(contacts, free, previous, is_hand, limits, active, offsets, use_soc)
+        regions = {
+            n: {r: _region_bounds(terrain.surfaces[r], shrunk_b[(n, r)], *boxes[n]) for r in candidates[n]}
+            for n in free
+        }
+        for n in range(N):
+            point = contacts[n].position
+            if contacts[n].fixed and point is not None:
+                regions[n] = {fixed_surfaces[n]: (point.copy(), point.copy())}
+        _propagate_compatibility(sequence, candidates, regions, relations, is_hand)
+        for n in free:
+            if is_hand[n] or not candidates[n]:
+                continue
+            known = [regions[n][r] for r in candidates[n]]
+            if all(bb is not None for bb in known):
+                lo, hi = boxes[n]
+                vmin = np.min([bb[0] for bb in known if bb is not None], axis=0)
+                vmax = np.max([bb[1] for bb in known if bb is not None], axis=0)
+                boxes[n] = (np.maximum(lo, vmin - 1e-9), np.maximum(np.minimum(hi, vmax + 1e-9), lo))
+
     B = ConicProgramBuilder()
     g = GRAVITY
 
@@ -518,9 +732,13 @@ def build_contact_problem(
                 B.add_inequality(H0.transform(lo.reshape(3, 1)) - P0)
                 options.append((-1, H0))
                 copies.append(P0)
-            pos = copies[0] if copies else Affine.zeros(3)
+            total = copies[0] if copies else Affine.zeros(3)
             for P in copies[1:]:
-                pos = pos + P
+                total = total + P
+            # p_n as its own variable (p_n = sum_r P_{n,r}): the reach, distance and torque rows then
+            # read 3 columns instead of 3 per surface, a sparser KKT system for the same program
+            pos = B.add_variables(f"p[{n}]", 3)
+            B.add_equality(pos - total)
         else:
             pos = B.add_variables(f"p[{n}]", 3)
             B.add_inequality(pos - hi)
@@ -547,7 +765,9 @@ def build_contact_problem(
             pos = pos + d
             elastic_terms[n] = d
         if options:
-            B.add_group(Affine.stack([h for _, h in options]), exact=True)
+            B.add_group(
+                Affine.stack([h for _, h in options]), exact=True, keys=_surface_keys(terrain, options)
+            )
         positions[n] = pos
         surface_binaries[n] = options
 
@@ -584,6 +804,23 @@ def build_contact_problem(
                 Affine.constant([math.cos(yaw_value[n])]),
                 Affine.constant([math.sin(yaw_value[n])]),
             )
+
+    for n, m, relation in relations:
+        if contacts[n].fixed or contacts[m].fixed:
+            continue  # arc consistency already removed every candidate the fixed contact rules out
+        for ca, cb in ((n, m), (m, n)):
+            rel = relation if ca == n else _reverse(relation)
+            b_options = [(r, H) for r, H in surface_binaries[cb] if r >= 0]
+            for r, H in surface_binaries[ca]:
+                if r < 0:
+                    continue
+                support = [Hb for rb, Hb in b_options if _compatible(regions[ca][r], regions[cb][rb], rel)]
+                if len(support) == len(b_options):
+                    continue
+                expr = H
+                for Hb in support:
+                    expr = expr - Hb
+                B.add_inequality(expr)
 
     # --- Reachability between successive contacts of a foot ------------------------------
     for n in free:
@@ -673,9 +910,11 @@ def build_contact_problem(
                     if not parts:
                         forces[(n, k)] = Affine.zeros(3)
                         continue
-                    f = parts[0]
+                    total_f = parts[0]
                     for F in parts[1:]:
-                        f = f + F
+                        total_f = total_f + F
+                    f = B.add_variables(f"f[{n},{k}]", 3)  # f = sum_r F_{n,r}, as p_n above
+                    B.add_equality(f - total_f)
                 else:
                     if not options:
                         forces[(n, k)] = Affine.zeros(3)
