@@ -84,12 +84,15 @@ def _reference_normal_equations(problem, q):
 
 @pytest.mark.parametrize("robot_name", ["solo12", "talos"])
 @pytest.mark.parametrize("consensus", [False, True])
+@pytest.mark.parametrize("structured", [False, True])
 def test_batched_normal_equations_equal_those_of_the_residual_blocks(
-    robot_name: str, consensus: bool
+    robot_name: str, consensus: bool, structured: bool
 ) -> None:
     robot, problem, q = _problem(robot_name, consensus=consensus)
     H_ref, g_ref, cost_ref = _reference_normal_equations(problem, q)
-    lin = linearize(problem, q, np.arange(1, problem.num_knots))
+    lin = linearize(problem, q, np.arange(1, problem.num_knots), structured=structured)
+    # Free-flyer + revolute joints: the factored form applies (else the dense one is returned).
+    assert (lin.structured is not None) == structured and (lin.J0 is None) == structured
     ne = normal_equations(lin, robot.nv, problem.settings.damping)
     assert ne.cost == pytest.approx(cost_ref, rel=1e-12)
     H = ne.to_sparse().toarray()

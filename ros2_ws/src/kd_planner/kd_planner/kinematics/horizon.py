@@ -30,7 +30,7 @@ import pinocchio as pin
 import scipy.sparse as sp
 from scipy.linalg import LinAlgError, lapack, solveh_banded
 
-from kd_planner.kinematics.linearization import Linearization, linearize
+from kd_planner.kinematics.linearization import Linearization, StructuredJacobians, linearize
 from kd_planner.kinematics.problem import KinematicProblem
 
 # Chord corrections per sequential iteration (see ``solve_horizon``).
@@ -96,8 +96,107 @@ class BandedNormalEquations:
         return H
 
 
+# A block-diagonal matrix per knot: (K, 6, 6) base block and (K, nj) joint diagonal.
+_BlockDiag = tuple[np.ndarray, np.ndarray]
+
+
+def _bd_scale(x: _BlockDiag, c: np.ndarray) -> _BlockDiag:
+    """c (K,) * x."""
+    return c[:, None, None] * x[0], c[:, None] * x[1]
+
+
+def _bd_rows(x: _BlockDiag, w: np.ndarray) -> _BlockDiag:
+    """diag(w) x for the (nv,) row weights w."""
+    return w[None, :6, None] * x[0], w[None, 6:] * x[1]
+
+
+def _bd_tt(x: _BlockDiag, y: _BlockDiag) -> _BlockDiag:
+    """x^T y."""
+    return x[0].transpose(0, 2, 1) @ y[0], x[1] * y[1]
+
+
+def _bd_tvec(x: _BlockDiag, r: np.ndarray) -> np.ndarray:
+    """x^T r for r (K, nv)."""
+    return np.concatenate([(r[:, None, :6] @ x[0])[:, 0], x[1] * r[:, 6:]], axis=1)
+
+
+def _bd_add(out: np.ndarray, x: _BlockDiag) -> None:
+    """out (K, nv, nv) += x."""
+    out[:, :6, :6] += x[0]
+    j = np.arange(6, out.shape[1])
+    out[:, j, j] += x[1]
+
+
+def _factored_rows(st: StructuredJacobians) -> dict[str, _BlockDiag]:
+    """The posture/velocity/acceleration Jacobians of every knot (slot 0: dq_t, 1: dq_{t-1}, 2: dq_{t-2})."""
+    k = st.inv_dt.shape[0]
+    nj = st.wv.shape[0] - 6
+    ones = np.ones((k, nj))
+    V1 = (st.B1, st.inv_dt[:, None] * ones)
+    V0 = (st.B0, -st.inv_dt[:, None] * ones)
+    P1 = (st.P1, st.inv_dtp[:, None] * ones)
+    P0 = (st.P0, -st.inv_dtp[:, None] * ones)
+    return {
+        "p0": _bd_rows((st.Bp, ones), st.wpost),
+        "v0": _bd_rows(V1, st.wv),
+        "v1": _bd_scale(_bd_rows(V0, st.wv), st.m1),
+        "a0": _bd_scale(V1, st.wa),
+        "a1": _bd_scale((V0[0] - P1[0], V0[1] - P1[1]), st.wa * st.m1),
+        "a2": _bd_scale(P0, -st.wa * st.m2),
+    }
+
+
+def _structured_normal_equations(lin: Linearization, nv: int, damping: float) -> BandedNormalEquations:
+    st = lin.structured
+    assert st is not None
+    r = lin.residual
+    Jd = st.Jd
+    JdT = Jd.transpose(0, 2, 1)
+    mom = slice(Jd.shape[1] - 6, Jd.shape[1])  # the momentum rows are the last dense rows
+    diag = JdT @ Jd
+    diag[:-1] += st.Jm1[1:].transpose(0, 2, 1) @ st.Jm1[1:]
+    sub1 = JdT[:, :, mom] @ st.Jm1
+    sub2 = np.zeros_like(diag)
+    f = _factored_rows(st)
+    for x, y in (("p0", "p0"), ("v0", "v0"), ("a0", "a0")):
+        _bd_add(diag, _bd_tt(f[x], f[y]))
+    nxt = {key: (val[0][1:], val[1][1:]) for key, val in f.items()}
+    nxt2 = {key: (val[0][2:], val[1][2:]) for key, val in f.items()}
+    _bd_add(diag[:-1], _bd_tt(nxt["v1"], nxt["v1"]))
+    _bd_add(diag[:-1], _bd_tt(nxt["a1"], nxt["a1"]))
+    _bd_add(diag[:-2], _bd_tt(nxt2["a2"], nxt2["a2"]))
+    _bd_add(sub1, _bd_tt(f["v0"], f["v1"]))
+    _bd_add(sub1, _bd_tt(f["a0"], f["a1"]))
+    _bd_add(sub1[:-1], _bd_tt(nxt["a1"], nxt["a2"]))
+    _bd_add(sub2, _bd_tt(f["a0"], f["a2"]))
+    diag += damping * np.eye(nv)
+    g = _structured_gradient(lin, r, f)
+    return BandedNormalEquations(diag, sub1, sub2, g, float(np.sum(lin.cost)))
+
+
+def _structured_gradient(
+    lin: Linearization, residual: np.ndarray, f: dict[str, _BlockDiag] | None = None
+) -> np.ndarray:
+    st = lin.structured
+    assert st is not None
+    f = _factored_rows(st) if f is None else f
+    rd = residual[:, st.dense_rows]
+    rp, rv, ra = residual[:, st.posture], residual[:, st.velocity], residual[:, st.acceleration]
+    g = (rd[:, None, :] @ st.Jd)[:, 0]
+    g += _bd_tvec(f["p0"], rp) + _bd_tvec(f["v0"], rv) + _bd_tvec(f["a0"], ra)
+    rm = rd[:, -6:]
+    g[:-1] += (rm[1:, None, :] @ st.Jm1[1:])[:, 0]
+    g[:-1] += _bd_tvec((f["v1"][0][1:], f["v1"][1][1:]), rv[1:]) + _bd_tvec(
+        (f["a1"][0][1:], f["a1"][1][1:]), ra[1:]
+    )
+    g[:-2] += _bd_tvec((f["a2"][0][2:], f["a2"][1][2:]), ra[2:])
+    return g
+
+
 def normal_equations(lin: Linearization, nv: int, damping: float) -> BandedNormalEquations:
     """J^T J + damping I and J^T rho of a linearization of knots 1 ... N-1 (``linearize``)."""
+    if lin.structured is not None:
+        return _structured_normal_equations(lin, nv, damping)
     assert lin.J0 is not None and lin.J1 is not None and lin.J2 is not None
     J0, J1, J2, r = lin.J0, lin.J1, lin.J2, lin.residual
     m1 = J1.shape[1]
@@ -620,7 +719,7 @@ def solve_horizon(
     if active is not None and active[0].shape == (problem.num_knots - 1, nv):
         warm = BoxQpSolution(np.zeros((0, nv)), active[0], active[1], np.zeros((0, 0)), [])
     for _ in range(s.horizon_max_iterations):
-        lin = linearize(problem, q, knots)
+        lin = linearize(problem, q, knots, structured=True)
         damping = damping_scale * s.damping
         ne = normal_equations(lin, nv, damping)
         cost = ne.cost
@@ -702,6 +801,8 @@ def _corrected_step(
 
 def _gradient(lin: Linearization, residual: np.ndarray) -> np.ndarray:
     """J^T residual (T, nv) with the Jacobians of ``lin`` (knots 1 ... N-1)."""
+    if lin.structured is not None:
+        return _structured_gradient(lin, residual)
     assert lin.J0 is not None and lin.J1 is not None and lin.J2 is not None
     m1 = lin.J1.shape[1]
     nv = lin.J2.shape[1]

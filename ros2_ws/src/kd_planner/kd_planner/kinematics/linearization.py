@@ -52,6 +52,59 @@ class Linearization:
     J0: np.ndarray | None = None
     J1: np.ndarray | None = None
     J2: np.ndarray | None = None
+    structured: StructuredJacobians | None = None
+
+
+@dataclass
+class StructuredJacobians:
+    """The Jacobians of ``linearize(..., structured=True)`` in factored form.
+
+    For a free-flyer with one-degree-of-freedom joints every tangent-space
+    difference Jacobian is block diagonal: a 6x6 base block and +-identity on the
+    joints. The posture, velocity and acceleration rows (3 nv of the m rows per
+    knot) are weighted such matrices, so only their base blocks are kept and the
+    normal equations use 6x6 products and scalars instead of (3 nv x nv) dense
+    rows; the other rows (CoM, effectors, momentum) stay dense.
+
+    Attributes:
+        dense_rows: (nd,) row indices of the dense rows (CoM, effectors, momentum).
+        Jd: (K, nd, nv) their d rho_t / d dq_t; Jm1: (K, 6, nv) momentum d rho_t / d dq_{t-1}.
+        posture, velocity, acceleration: row slices of the factored rows.
+        Bp: (K, 6, 6) base block of d(q_t (-) q_ref)/d dq_t.
+        B1, B0: (K, 6, 6) base blocks of dv_t/d dq_t, dv_t/d dq_{t-1}; P1, P0 those of v_{t-1}
+            (zero at knot 1); inv_dt, inv_dtp: (K,) 1/Delta_t of v_t and v_{t-1} (0 at knot 1).
+        wpost, wv: (nv,) weights; wa: (K,) sqrt(w_acc) / Delta_t.
+        m1, m2: (K,) 1 where the knot t-1 (t-2) is a variable (not knot 0, and exists).
+    """
+
+    dense_rows: np.ndarray
+    Jd: np.ndarray
+    Jm1: np.ndarray
+    posture: slice
+    velocity: slice
+    acceleration: slice
+    Bp: np.ndarray
+    B1: np.ndarray
+    B0: np.ndarray
+    P1: np.ndarray
+    P0: np.ndarray
+    inv_dt: np.ndarray
+    inv_dtp: np.ndarray
+    wpost: np.ndarray
+    wv: np.ndarray
+    wa: np.ndarray
+    m1: np.ndarray
+    m2: np.ndarray
+
+
+def _block_diagonal(D: np.ndarray, sign: float) -> bool:
+    """True if every D (K, nv, nv) is [6x6 block, 0; 0, sign * I] (free-flyer + 1-dof joints)."""
+    nj = D.shape[1] - 6
+    return bool(
+        not np.any(D[:, :6, 6:])
+        and not np.any(D[:, 6:, :6])
+        and np.array_equal(D[:, 6:, 6:], np.broadcast_to(sign * np.eye(nj), (D.shape[0], nj, nj)))
+    )
 
 
 @dataclass
@@ -147,6 +200,7 @@ def linearize(
     knots: np.ndarray | list[int],
     derivatives: bool = True,
     neighbours: bool = True,
+    structured: bool = False,
 ) -> Linearization:
     """Weighted residuals of the knots (>= 1) at the trajectory q (N, nq), see the module docstring.
 
@@ -154,6 +208,8 @@ def linearize(
         derivatives: also the Jacobians (else only residuals and costs).
         neighbours: with ``derivatives``, also J1 and J2 (the horizon problem
             needs them; the per-knot IK (17) only J0).
+        structured: with ``neighbours``, return the Jacobians as ``StructuredJacobians``
+            (J0/J1/J2 None) when the robot's difference Jacobians have that structure.
     """
     model = problem.robot.model
     data = problem.evaluator.data
@@ -193,6 +249,7 @@ def linearize(
     A = np.empty((kcount, 6, nv))
     dh = np.empty((kcount, 6, nv)) if derivatives else None
     P = np.zeros((kcount, n_eff))
+    Dpost = np.empty((kcount, nv, nv)) if derivatives else None
     weights = lay.weights[knots]
     row_post = 3 + n_eff
     for k, t in enumerate(knot_list):
@@ -222,8 +279,8 @@ def linearize(
                     J0[k, orow : orow + 3] = pin.Jlog3(R_err) @ (R.T @ J[3:])
         dpost = pin.difference(model, q_ref, qt)
         r[k, row_post : row_post + nv] = lay.wpost * dpost
-        if J0 is not None:
-            J0[k, row_post : row_post + nv] = lay.wpost[:, None] * pin.dDifference(model, q_ref, qt, pin.ARG1)
+        if Dpost is not None:
+            Dpost[k] = pin.dDifference(model, q_ref, qt, pin.ARG1)
     # CoM and effector rows.
     w_com = np.sqrt(s.weight_com)
     r[:, :3] = w_com * (com - problem.com_des[knots])
@@ -247,25 +304,64 @@ def linearize(
     v_prev = np.where(has_prev[:, None], v_int[prev], problem.v0[None, :])
     r[:, row_a:] = (wa / dt)[:, None] * (v_t - v_prev)
     J1 = J2 = None
-    if J0 is not None and D1_int is not None and dh is not None:
-        D1 = D1_int[cur] / dt[:, None, None]  # dv_t/d dq_t
-        J0[:, row:row_v] = lay.scale[None, :, None] * (A @ D1 + dh)
-        J0[:, row_v:row_a] = lay.wv[None, :, None] * D1
-        J0[:, row_a:] = (wa / dt)[:, None, None] * D1
-        if D0_int is not None:
-            D0 = D0_int[cur] / dt[:, None, None]  # dv_t/d dq_{t-1}
-            J1 = np.empty((kcount, 6 + 2 * nv, nv))
-            J1[:, :6] = lay.scale[None, :, None] * (A @ D0)
-            J1[:, 6 : 6 + nv] = lay.wv[None, :, None] * D0
-            dtp = np.where(has_prev, dt_int[prev], 1.0)[:, None, None]
-            P1 = np.where(has_prev[:, None, None], D1_int[prev] / dtp, 0.0)  # dv_{t-1}/d dq_{t-1}
-            P0 = np.where(has_prev[:, None, None], D0_int[prev] / dtp, 0.0)  # dv_{t-1}/d dq_{t-2}
-            J1[:, 6 + nv :] = (wa / dt)[:, None, None] * (D0 - P1)
-            J2 = -(wa / dt)[:, None, None] * P0
-            # Knot 0 is fixed: no step there.
-            J1[knots == 1] = 0.0
-            J2[knots == 2] = 0.0
-    return Linearization(knots=knots, residual=r, cost=np.einsum("ki,ki->k", r, r), J0=J0, J1=J1, J2=J2)
+    cost = np.einsum("ki,ki->k", r, r)
+    if J0 is None or D1_int is None or dh is None or Dpost is None:
+        return Linearization(knots=knots, residual=r, cost=cost)
+    D1 = D1_int[cur] / dt[:, None, None]  # dv_t/d dq_t
+    J_mom = lay.scale[None, :, None] * (A @ D1 + dh)
+    if (
+        structured
+        and D0_int is not None
+        and _block_diagonal(Dpost, 1.0)
+        and _block_diagonal(D1_int, 1.0)
+        and _block_diagonal(D0_int, -1.0)
+    ):
+        J0[:, row:row_v] = J_mom
+        dense_rows = np.r_[0:row_post, row:row_v]
+        inv_dt = 1.0 / dt
+        dtp = np.where(has_prev, dt_int[prev], np.inf)
+        inv_dtp = np.where(has_prev, 1.0 / dtp, 0.0)
+        B0 = D0_int[cur, :6, :6] * inv_dt[:, None, None]
+        m1 = (knots != 1).astype(float)
+        st = StructuredJacobians(
+            dense_rows=dense_rows,
+            Jd=J0[:, dense_rows],
+            Jm1=(m1[:, None, None] * lay.scale[None, :, None]) * (A @ (D0_int[cur] * inv_dt[:, None, None])),
+            posture=slice(row_post, row_post + nv),
+            velocity=slice(row_v, row_a),
+            acceleration=slice(row_a, row_a + nv),
+            Bp=Dpost[:, :6, :6].copy(),
+            B1=D1_int[cur, :6, :6] * inv_dt[:, None, None],
+            B0=B0,
+            P1=D1_int[prev, :6, :6] * inv_dtp[:, None, None],
+            P0=D0_int[prev, :6, :6] * inv_dtp[:, None, None],
+            inv_dt=inv_dt,
+            inv_dtp=inv_dtp,
+            wpost=lay.wpost,
+            wv=lay.wv,
+            wa=wa * inv_dt,
+            m1=m1,
+            m2=(has_prev & (knots != 2)).astype(float),
+        )
+        return Linearization(knots=knots, residual=r, cost=cost, structured=st)
+    J0[:, row_post : row_post + nv] = lay.wpost[None, :, None] * Dpost
+    J0[:, row:row_v] = J_mom
+    J0[:, row_v:row_a] = lay.wv[None, :, None] * D1
+    J0[:, row_a:] = (wa / dt)[:, None, None] * D1
+    if D0_int is not None:
+        D0 = D0_int[cur] / dt[:, None, None]  # dv_t/d dq_{t-1}
+        J1 = np.empty((kcount, 6 + 2 * nv, nv))
+        J1[:, :6] = lay.scale[None, :, None] * (A @ D0)
+        J1[:, 6 : 6 + nv] = lay.wv[None, :, None] * D0
+        dtp3 = np.where(has_prev, dt_int[prev], 1.0)[:, None, None]
+        P1 = np.where(has_prev[:, None, None], D1_int[prev] / dtp3, 0.0)  # dv_{t-1}/d dq_{t-1}
+        P0 = np.where(has_prev[:, None, None], D0_int[prev] / dtp3, 0.0)  # dv_{t-1}/d dq_{t-2}
+        J1[:, 6 + nv :] = (wa / dt)[:, None, None] * (D0 - P1)
+        J2 = -(wa / dt)[:, None, None] * P0
+        # Knot 0 is fixed: no step there.
+        J1[knots == 1] = 0.0
+        J2[knots == 2] = 0.0
+    return Linearization(knots=knots, residual=r, cost=cost, J0=J0, J1=J1, J2=J2)
 
 
 def linearize_knot(problem: KinematicProblem, q: np.ndarray, t: int) -> tuple[np.ndarray, np.ndarray, float]:
