@@ -16,6 +16,8 @@ Writes {"ticks": [...], "peer": [...], "closed_loop": [...], "machine": {...}}:
   controller executing a static plan with that contact set (open loop: the QP has the
   swing configuration's size and sparsity, the states are realistic and vary smoothly,
   which is what warm starting sees).
+- each tick entry also gives ``shortcut_fraction``: the share of ticks whose QP was solved by the
+  active-set shortcut of the cascade (KKT system of the last working set, no proxsuite call).
 - peer: TSID is not installable here (no wheel for libtsid; it needs a source build
   against Eigen), so no peer is run; the entry says so.
 - closed_loop: the real graph over ROS (bridge in lockstep + feedback node, real DDS
@@ -106,7 +108,7 @@ def bench_ticks(name: str, ticks: int) -> list[dict]:
         state = interface.read_state()
         interface.apply_torques(controller.tick(state).tau)
     states: list[MeasuredState] = []
-    times_us, cpu_us, qp_us = [], [], []
+    times_us, cpu_us, qp_us, shortcuts = [], [], [], 0
     for _ in range(ticks):
         state = interface.read_state()
         start, cpu = time.perf_counter(), time.thread_time()
@@ -114,6 +116,7 @@ def bench_ticks(name: str, ticks: int) -> list[dict]:
         times_us.append((time.perf_counter() - start) * 1e6)
         cpu_us.append((time.thread_time() - cpu) * 1e6)
         qp_us.append(report.qp_time_us)
+        shortcuts += bool(getattr(report, "shortcut", False))
         interface.apply_torques(report.tau)
         states.append(MeasuredState(state.t, state.q.copy(), state.v.copy(), None))
     feet = [e.name for e in robot.end_effectors if e.role == "foot"]
@@ -127,6 +130,7 @@ def bench_ticks(name: str, ticks: int) -> list[dict]:
             **percentiles(times_us),
             "thread_cpu": percentiles(cpu_us),
             "hid_only": percentiles(qp_us),
+            "shortcut_fraction": shortcuts / ticks,
         }
     ]
     swing = feet[-1]
@@ -134,7 +138,7 @@ def bench_ticks(name: str, ticks: int) -> list[dict]:
     replay = Controller(robot)
     plan = static_plan(robot, states[0].q, stance, duration=states[-1].t + 10.0)
     replay.execute(plan)
-    times_us, cpu_us, qp_us = [], [], []
+    times_us, cpu_us, qp_us, shortcuts = [], [], [], 0
     for state in states[:100]:
         replay.tick(state)
     for state in states:
@@ -143,6 +147,7 @@ def bench_ticks(name: str, ticks: int) -> list[dict]:
         times_us.append((time.perf_counter() - start) * 1e6)
         cpu_us.append((time.thread_time() - cpu) * 1e6)
         qp_us.append(report.qp_time_us)
+        shortcuts += bool(getattr(report, "shortcut", False))
     assert report.stance == tuple(stance), report.stance
     results.append(
         {
@@ -154,6 +159,7 @@ def bench_ticks(name: str, ticks: int) -> list[dict]:
             **percentiles(times_us),
             "thread_cpu": percentiles(cpu_us),
             "hid_only": percentiles(qp_us),
+            "shortcut_fraction": shortcuts / len(states),
         }
     )
     return results

@@ -249,6 +249,7 @@ class TickReport:
         com_error_m, lmom_error, amom_error: |measured − desired| of r, l, k.
         momentum_desired, momentum_measured: (6,) [l; k] desired and measured.
         saturated: torque limits hit or an unreachable reference (HID report).
+        shortcut: the HID fast path was solved by its active-set shortcut (no proxsuite call).
     """
 
     t: float
@@ -267,6 +268,7 @@ class TickReport:
     momentum_desired: np.ndarray
     momentum_measured: np.ndarray
     saturated: bool
+    shortcut: bool = False
 
 
 def validate_execution(plan: MotionPlan, gains: FeedbackGains | None, robot: RobotModel) -> None:
@@ -302,10 +304,6 @@ def validate_execution(plan: MotionPlan, gains: FeedbackGains | None, robot: Rob
             )
 
 
-_YZX = np.array([1, 2, 0])
-_ZXY = np.array([2, 0, 1])
-
-
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """3-vector cross product (np.cross costs ~10x more for one pair)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
@@ -330,6 +328,29 @@ def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> list[float]:
         out = [wa * x + wb * y for x, y in zip(a, b)]
     norm = math.sqrt(sum(c * c for c in out))
     return [c / norm for c in out]
+
+
+def _plan_momentum_rate(sample: PlanSample, mass: float) -> list[float]:
+    """ḣ_plan = [m g + Σ f_e; Σ (p_cop,e − r) × f_e + τ_e] over the active effectors (Python floats:
+    a handful of effectors cost less than the numpy calls)."""
+    fx, fy, fz = 0.0, 0.0, -9.81 * mass
+    kx = ky = kz = 0.0
+    active = sample.contact_active.tolist()
+    if any(active):
+        rx, ry, rz = sample.com.tolist()
+        forces, cops, torques = sample.forces.tolist(), sample.cops.tolist(), sample.torques.tolist()
+        for e, on in enumerate(active):
+            if not on:
+                continue
+            f, p, t = forces[e], cops[e], torques[e]
+            ax, ay, az = p[0] - rx, p[1] - ry, p[2] - rz
+            fx += f[0]
+            fy += f[1]
+            fz += f[2]
+            kx += ay * f[2] - az * f[1] + t[0]
+            ky += az * f[0] - ax * f[2] + t[1]
+            kz += ax * f[1] - ay * f[0] + t[2]
+    return [fx, fy, fz, kx, ky, kz]
 
 
 def _norm(x: np.ndarray) -> float:
@@ -661,6 +682,7 @@ class Controller:
             momentum_desired=h_des,
             momentum_measured=h_meas,
             saturated=solution.saturated,
+            shortcut=solution.shortcut,
         )
 
     # -- references ----------------------------------------------------------------------------
@@ -684,22 +706,19 @@ class Controller:
         np.subtract(com, sample.com, out=dh[:3])
         np.subtract(h[:3], sample.lmom, out=dh[3:6])
         np.subtract(h[3:], sample.amom, out=dh[6:])
-        # Feedforward wrenches [f; τ_cop] per plan effector and the plan momentum rate.
-        wrench_plan = np.concatenate([sample.forces, sample.torques], axis=1).reshape(-1)  # (6E,)
+        # Feedforward [wrenches [f; τ_cop] per plan effector (6E); plan momentum rate (6); q̈ (nv)],
+        # low-pass filtered as one vector.
         active = sample.contact_active
-        hdot_plan = np.zeros(6)
-        hdot_plan[:3] = self.mass * GRAVITY
-        if active.any():
-            forces = sample.forces[active]
-            hdot_plan[:3] += forces.sum(axis=0)
-            arms = sample.cops[active] - sample.com
-            moments = arms[:, _YZX] * forces[:, _ZXY]
-            moments -= arms[:, _ZXY] * forces[:, _YZX]  # arms × forces, row by row
-            moments += sample.torques[active]
-            hdot_plan[3:] = moments.sum(axis=0)
-        wrench_ff = self._lowpass("wrench", wrench_plan)
-        hdot_ff = self._lowpass("hdot", hdot_plan)
-        a_ff = self._lowpass("a", sample.a)
+        ff = np.empty(6 * n_e + 6 + self.robot.nv)
+        wrenches = ff[: 6 * n_e].reshape(n_e, 6)
+        wrenches[:, :3] = sample.forces
+        wrenches[:, 3:] = sample.torques
+        ff[6 * n_e : 6 * n_e + 6] = _plan_momentum_rate(sample, self.mass)
+        ff[6 * n_e + 6 :] = sample.a
+        ff = self._lowpass("ff", ff)
+        wrench_ff = ff[: 6 * n_e]
+        hdot_ff = ff[6 * n_e : 6 * n_e + 6]
+        a_ff = ff[6 * n_e + 6 :]
         gains = self.gains
         if gains is not None and "K_lambda" in gains.gains:
             wrench_ref = wrench_ff + gains.at("K_lambda", tau_p) @ dh

@@ -76,7 +76,9 @@ class DynamicsState:
 
     def _compute_frame(self, name: str) -> None:
         fid = self.frame_ids[name]
-        self._jacobian[name][:] = pin.getFrameJacobian(self.model, self.data, fid, _LWA)
+        # the Jacobian is a fresh array owned by numpy: kept as it is; the bias is a view into a
+        # temporary pinocchio Motion: copied
+        self._jacobian[name] = pin.getFrameJacobian(self.model, self.data, fid, _LWA)
         self._bias[name][:] = pin.getFrameClassicalAcceleration(self.model, self.data, fid, _LWA).vector
         self._fresh.add(name)
 
