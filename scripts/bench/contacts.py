@@ -15,7 +15,11 @@ with the same relative / absolute gap and time limit. ``ratio`` = SCIP time /
 our branch-and-bound time on that same program (``bb_solve_sec``);
 ``solve_sec`` is the whole ``plan_contacts`` call (all iterations, building).
 
+CPU times (``*_cpu_sec``, time.process_time of this process; SCIP runs in-process, one thread)
+are reported next to the wall times: on a shared machine they are the comparable figures.
+
 Usage: scripts/bench/contacts.py --json out/bench_contacts.json [--time-limit 60] [--scenarios a,b]
+       [--peer-time-limit 10 | --no-peer] (a quick loop: cap or skip the SCIP peer)
 """
 
 from __future__ import annotations
@@ -113,8 +117,10 @@ def solve_with_scip(
     m.setParam("parallel/maxnthreads", 1)
     build_sec = time.perf_counter() - t_build
     t0 = time.perf_counter()
+    c0 = time.process_time()
     m.optimize()
     solve_sec = time.perf_counter() - t0
+    solve_cpu = time.process_time() - c0
     status = m.getStatus()
     objective = float(m.getObjVal()) + program.c_linear if m.getNSols() > 0 else float("inf")
     return {
@@ -122,21 +128,29 @@ def solve_with_scip(
         "peer_objective": objective,
         "peer_bound": float(m.getDualbound()) + program.c_linear,
         "peer_solve_sec": solve_sec,
+        "peer_cpu_sec": solve_cpu,
         "peer_build_sec": build_sec,
         "peer_nodes": int(m.getNNodes()),
     }
 
 
-def run_case(name: str, model: str, time_limit: float, formulation: str = "hull") -> dict[str, Any]:
+def run_case(
+    name: str, model: str, time_limit: float, formulation: str = "hull", peer_time_limit: float | None = None
+) -> dict[str, Any]:
+    """One scenario and model: plan_contacts, our B&B alone on its last program, then SCIP on it
+    (``peer_time_limit`` None = the same limit as ours, 0 = no peer)."""
     scenario = load_scenario(name)
     robot = load_robot(scenario.robot)
     settings = replace(
         scenario.settings, dynamics_model=model, time_limit_sec=time_limit, formulation=formulation
     )
+    c0 = time.process_time()
     result = plan_contacts(scenario.terrain, robot, scenario.sequence, settings)
+    plan_cpu = time.process_time() - c0
     program = result.program
     assert program is not None
     # our branch and bound alone on the program SCIP gets (fair comparison of the MI solvers)
+    c0 = time.process_time()
     bb = solve_branch_and_bound(
         program,
         BranchAndBoundSettings(
@@ -146,6 +160,7 @@ def run_case(name: str, model: str, time_limit: float, formulation: str = "hull"
             time_limit_sec=time_limit,
         ),
     )
+    bb_cpu = time.process_time() - c0
     case: dict[str, Any] = {
         "scenario": name,
         "robot": scenario.robot,
@@ -162,16 +177,22 @@ def run_case(name: str, model: str, time_limit: float, formulation: str = "hull"
         "nodes": result.nodes,
         "iterations": result.iterations,
         "solve_sec": result.solve_sec,
+        "cpu_sec": plan_cpu,
         "dynamics_residual": result.dynamics_residual,
         "problem_size": result.problem_size,
         "bb_status": bb.status,
         "bb_objective": bb.objective,
         "bb_nodes": bb.nodes,
         "bb_solve_sec": bb.solve_sec,
+        "bb_cpu_sec": bb_cpu,
         "bb_root_bound": bb.root_bound,
     }
-    case.update(solve_with_scip(program, time_limit, settings.relative_gap, settings.absolute_gap))
+    peer_limit = time_limit if peer_time_limit is None else peer_time_limit
+    if peer_limit <= 0.0:
+        return case
+    case.update(solve_with_scip(program, peer_limit, settings.relative_gap, settings.absolute_gap))
     case["ratio"] = case["peer_solve_sec"] / max(bb.solve_sec, 1e-9)
+    case["cpu_ratio"] = case["peer_cpu_sec"] / max(bb_cpu, 1e-9)
     tol = max(settings.absolute_gap, settings.relative_gap * abs(bb.objective)) + 1e-6 * max(
         1.0, abs(bb.objective)
     )
@@ -187,6 +208,13 @@ def main(argv: list[str] | None = None) -> int:
         "--scenarios", default="", help="comma-separated subset of " + ",".join(list_scenarios())
     )
     parser.add_argument("--big-m", action="store_true", help="also run the big-M formulation")
+    parser.add_argument(
+        "--peer-time-limit",
+        type=float,
+        default=None,
+        help="SCIP's limit per case [s] (default: --time-limit)",
+    )
+    parser.add_argument("--no-peer", action="store_true", help="skip SCIP (quick loop)")
     args = parser.parse_args(argv)
     names = [s for s in args.scenarios.split(",") if s] or list_scenarios()
     cases = []
@@ -195,7 +223,8 @@ def main(argv: list[str] | None = None) -> int:
             formulations = ("hull", "big_m") if args.big_m and model != "iterative" else ("hull",)
             for formulation in formulations:
                 try:
-                    case = run_case(name, model, args.time_limit, formulation)
+                    peer = 0.0 if args.no_peer else args.peer_time_limit
+                    case = run_case(name, model, args.time_limit, formulation, peer)
                 except Exception as exc:  # a failing case is a result too
                     case = {"scenario": name, "dynamics_model": model, "formulation": formulation,
                             "status": f"error: {type(exc).__name__}: {exc}"}  # fmt: skip
@@ -203,9 +232,10 @@ def main(argv: list[str] | None = None) -> int:
                 print(
                     f"{name:16s} {model:17s} {formulation:6s} {case.get('status')!s:10s} "
                     f"obj {case.get('objective', np.nan):9.4f} nodes {case.get('nodes', 0):5d} "
-                    f"ours {case.get('bb_solve_sec', np.nan):7.2f}s  scip {case.get('peer_status', '-')!s:9s} "
+                    f"ours {case.get('bb_solve_sec', np.nan):7.2f}s cpu {case.get('bb_cpu_sec', np.nan):6.2f}s  "
+                    f"scip {case.get('peer_status', '-')!s:9s} "
                     f"{case.get('peer_objective', np.nan):9.4f} {case.get('peer_solve_sec', np.nan):7.2f}s "
-                    f"ratio {case.get('ratio', np.nan):6.2f}",
+                    f"cpu {case.get('peer_cpu_sec', np.nan):6.2f}s ratio {case.get('ratio', np.nan):6.2f}",
                     flush=True,
                 )
     out = Path(args.json)

@@ -11,9 +11,15 @@ Solves a ``MixedIntegerConicProgram`` (convex except for x_i in {0,1}):
   depth-first dive after each selection: the child that agrees with the
   rounded relaxation is solved at once, the other child is pushed on the
   heap. Dives find incumbents early; best-bound keeps the proof short.
-* **Branching.** GUB rule: the most undecided contact (largest 1 - max_r H_r,
-  ties to the earliest contact, whose choice constrains every later one) is
-  branched on its leading surface, H = 1 (dived into first) or H = 0.
+* **Branching.** The most undecided contact (largest 1 - max_r H_r, ties to
+  the earliest contact, whose choice constrains every later one) is split
+  SOS1-style: its surfaces, in the group's key order (along the walking
+  direction), are cut where the relaxation's weight is halved, one child
+  forbidding each side (the heavier side is dived into first). Unlike
+  "H_r = 1 / H_r = 0" both children exclude the relaxed point, so both bounds
+  rise (stepping stones: 156 nodes instead of > 1400 at the same gap).
+  Strong branching on the first levels was measured too: fewer nodes, more
+  relaxations in total, so it is not used.
 * **Rounding heuristic.** At the root and at the start of every tenth dive, each
   group (one contact's surfaces) is rounded to its largest value and the
   convex problem with all binaries fixed is solved; a feasible result is an
@@ -162,34 +168,43 @@ def _round_groups(program: MixedIntegerConicProgram, xb: np.ndarray) -> np.ndarr
     return out
 
 
-def _branch(
+def _open_groups(
     program: MixedIntegerConicProgram,
     xb: np.ndarray,
     lower: np.ndarray,
     upper: np.ndarray,
     fractionality: np.ndarray,
     tol: float,
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The two child boxes of a node, the one to dive into first.
-
-    Group rule: among the groups that are not integral, take the most undecided one (largest
-    1 - max_r H_r; ties to the earliest contact, whose choice constrains every later one). Its free
-    binaries, ordered by the group's keys (the surfaces along the walking direction), are split
-    where the relaxation's weight is halved (SOS1 branching): one child forbids the binaries below
-    the split, the other those above, so both children exclude the relaxed solution and every
-    integral assignment stays in one of them. The dive keeps the heavier side. A group with a single
-    fractional binary (an at-most-one group) branches on it, H = 1 or 0; binaries outside groups
-    fall back to the most fractional one, diving towards its rounding.
-    """
-    best_score, best_group = -1.0, -1
+) -> list[tuple[float, int]]:
+    """(undecidedness 1 - max_r H_r, group) of every group that is not integral, most undecided first
+    (ties to the earliest group: the earliest contact's choice constrains every later one)."""
+    out = []
     for gi, (positions, _) in enumerate(program.groups):
         idx = np.asarray(positions, dtype=int)
         free = idx[lower[idx] < upper[idx]]
         if free.size == 0 or float(np.max(fractionality[idx])) <= tol:
             continue
-        score = 1.0 - float(np.max(xb[free]))
-        if score > best_score + 1e-9:
-            best_score, best_group = score, gi
+        out.append((1.0 - float(np.max(xb[free])), gi))
+    out.sort(key=lambda item: (-round(item[0], 9), item[1]))
+    return out
+
+
+def _split_group(
+    program: MixedIntegerConicProgram,
+    group: int,
+    xb: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    tol: float,
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The two child boxes that split one group, the one to dive into first.
+
+    The group's free binaries, ordered by its keys (the surfaces along the walking direction), are
+    split where the relaxation's weight is halved (SOS1 branching): one child forbids the binaries
+    below the split, the other those above, so both children exclude the relaxed solution and every
+    integral assignment stays in one of them. The dive keeps the heavier side. A group with a single
+    fractional binary (an at-most-one group) branches on it, H = 1 or 0.
+    """
 
     def fix(indices: np.ndarray, value: float) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = lower.copy(), upper.copy()
@@ -197,39 +212,48 @@ def _branch(
         hi[indices] = value
         return lo, hi
 
-    if best_group >= 0:
-        idx = np.asarray(program.groups[best_group][0], dtype=int)
-        keys = (
-            np.asarray(program.group_keys[best_group], dtype=float)
-            if program.group_keys
-            else np.arange(idx.size, dtype=float)
-        )
-        order = np.argsort(keys, kind="stable")
-        idx = idx[order]
-        free = idx[lower[idx] < upper[idx]]
-        weight = np.clip(xb[free], 0.0, 1.0)
-        if int(np.count_nonzero(weight > tol)) >= 2:
-            cum = np.cumsum(weight)
-            total = float(cum[-1])
-            best_split, best_err = -1, np.inf
-            for split in range(1, free.size):
-                left = float(cum[split - 1])
-                if left <= tol or total - left <= tol:
-                    continue
-                err = abs(left - 0.5 * total)
-                if err < best_err:
-                    best_split, best_err = split, err
-            left_set, right_set = free[:best_split], free[best_split:]
-            keep_left, keep_right = fix(right_set, 0.0), fix(left_set, 0.0)
-            if float(cum[best_split - 1]) >= 0.5 * total:
-                return [keep_left, keep_right]
-            return [keep_right, keep_left]
-        j = np.array([int(free[np.argmax(xb[free])])])
-        toward = 1.0 if float(xb[j[0]]) >= 0.5 else 0.0
-        return [fix(j, toward), fix(j, 1.0 - toward)]
-    j = np.array([int(np.argmax(fractionality))])
+    idx = np.asarray(program.groups[group][0], dtype=int)
+    keys = (
+        np.asarray(program.group_keys[group], dtype=float)
+        if program.group_keys
+        else np.arange(idx.size, dtype=float)
+    )
+    idx = idx[np.argsort(keys, kind="stable")]
+    free = idx[lower[idx] < upper[idx]]
+    weight = np.clip(xb[free], 0.0, 1.0)
+    if int(np.count_nonzero(weight > tol)) >= 2:
+        cum = np.cumsum(weight)
+        total = float(cum[-1])
+        best_split, best_err = -1, np.inf
+        for split in range(1, free.size):
+            left = float(cum[split - 1])
+            if left <= tol or total - left <= tol:
+                continue
+            err = abs(left - 0.5 * total)
+            if err < best_err:
+                best_split, best_err = split, err
+        left_set, right_set = free[:best_split], free[best_split:]
+        keep_left, keep_right = fix(right_set, 0.0), fix(left_set, 0.0)
+        if float(cum[best_split - 1]) >= 0.5 * total:
+            return [keep_left, keep_right]
+        return [keep_right, keep_left]
+    j = np.array([int(free[np.argmax(xb[free])])])
     toward = 1.0 if float(xb[j[0]]) >= 0.5 else 0.0
     return [fix(j, toward), fix(j, 1.0 - toward)]
+
+
+def _split_binary(
+    xb: np.ndarray, lower: np.ndarray, upper: np.ndarray, fractionality: np.ndarray
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Binaries outside groups: the most fractional one, diving towards its rounding."""
+    j = int(np.argmax(fractionality))
+    toward = 1.0 if float(xb[j]) >= 0.5 else 0.0
+    children = []
+    for v in (toward, 1.0 - toward):
+        lo, hi = lower.copy(), upper.copy()
+        lo[j] = hi[j] = v
+        children.append((lo, hi))
+    return children
 
 
 def solve_branch_and_bound(
@@ -338,7 +362,11 @@ def solve_branch_and_bound(
             if close_enough(bound):
                 pruned_bound = min(pruned_bound, bound)
                 continue
-        children = _branch(program, xb, lower, upper, fractionality, tol)
+        groups_open = _open_groups(program, xb, lower, upper, fractionality, tol)
+        if groups_open:
+            children = _split_group(program, groups_open[0][1], xb, lower, upper, tol)
+        else:
+            children = _split_binary(xb, lower, upper, fractionality)
         if settings.dive:
             dive = (bound, depth + 1, children[0][0], children[0][1])
             heapq.heappush(heap, (bound, -(depth + 1), next(counter), children[1][0], children[1][1]))
