@@ -56,7 +56,7 @@ from std_srvs.srv import Trigger
 
 from kd_core import ros_convert
 from kd_core.errors import KdError
-from kd_core.lockstep import StatePair, read_base_state
+from kd_core.lockstep import PhaseTimer, StatePair, read_base_state
 from kd_core.node_main import run_node
 from kd_core.qos import STATE_QOS, STATUS_QOS
 from kd_core.robots import load_robot, robot_names
@@ -79,9 +79,10 @@ class StatePoller:
     messages in the given order, calling each subscription's own callback.
     """
 
-    def __init__(self, context: Any, subscriptions: list) -> None:
+    def __init__(self, context: Any, subscriptions: list, timer: PhaseTimer | None = None) -> None:
         from rclpy.impl.implementation_singleton import rclpy_implementation
 
+        self.timer = timer
         self.context = context
         self.subscriptions = subscriptions
         with context.handle:
@@ -89,6 +90,8 @@ class StatePoller:
 
     def spin_once(self, timeout_sec: float) -> int:
         """Wait up to ``timeout_sec`` for data, then dispatch every pending message; returns the count."""
+        if self.timer is not None:
+            self.timer.mark("take")
         handles = [sub.handle for sub in self.subscriptions]
         with self.context.handle:
             for handle in handles:
@@ -101,6 +104,8 @@ class StatePoller:
             finally:
                 for handle in handles:
                     handle.__exit__(None, None, None)
+        if self.timer is not None:
+            self.timer.mark("wait")
         count = 0
         for sub in self.subscriptions:
             while True:
@@ -134,6 +139,14 @@ class FeedbackNode(Node):
             "momentum_rate_hz",
             100.0,
             ParameterDescriptor(description="momentum topics rate [Hz of sim time], 0 = every tick"),
+        )
+        self.declare_parameter(
+            "timing_log_sec",
+            0.0,
+            ParameterDescriptor(
+                description="log the tick thread's CPU per phase every this many wall seconds; 0 = off",
+                read_only=True,
+            ),
         )
         self.declare_parameter(
             "executor",
@@ -172,6 +185,11 @@ class FeedbackNode(Node):
         self.last_momentum_ns = -(10**18)
         self._update_momentum_period(float(self.get_parameter("momentum_rate_hz").value))
         self.sim_time_ns = 0
+        self.timing_log_sec = float(self.get_parameter("timing_log_sec").value)
+        self.timer: PhaseTimer | None = (
+            PhaseTimer(("wait", "take", "controller", "publish")) if self.timing_log_sec > 0.0 else None
+        )
+        self._next_timing_log = time.monotonic() + self.timing_log_sec
 
         # The tick lives on a hidden helper node so it can run in its own executor ("split").
         self.tick_node = Node("_feedback_tick", context=self.context, start_parameter_services=False)
@@ -294,11 +312,24 @@ class FeedbackNode(Node):
         q[7:] = position[self.joint_index]
         v[6:] = velocity[self.joint_index]
         t = stamp * 1e-9
+        timer = self.timer
+        if timer is not None:
+            timer.mark("take")
         with self.lock:
             report = self.controller.tick(MeasuredState(t, q, v, self.contacts))
+        if timer is not None:
+            timer.mark("controller")
         self.command.header.stamp = js.header.stamp
         self.command.torques = array("d", report.tau.tobytes())
         self.command_pub.publish(self.command)
+        if timer is not None:
+            timer.mark("publish")
+            timer.tick()
+            now = time.monotonic()
+            if now >= self._next_timing_log:
+                self.get_logger().info(timer.line())
+                timer.reset()
+                self._next_timing_log = now + self.timing_log_sec
         self.last_report = report
         self.qp_times[self.qp_count % _QP_WINDOW] = report.qp_time_us
         self.qp_count += 1
@@ -455,7 +486,7 @@ def _spin(node: FeedbackNode) -> None:
         thread.start()
         try:
             if kind == "poll":
-                poller = StatePoller(node.context, node.tick_subscriptions)
+                poller = StatePoller(node.context, node.tick_subscriptions, node.timer)
                 while rclpy.ok(context=node.context):
                     poller.spin_once(0.05)
             else:

@@ -46,8 +46,8 @@ use the posture), both placed with the lowest foot on z = 0, ``terrain_file``
 from __future__ import annotations
 
 import math
+import struct
 import time
-from array import array
 from typing import Any
 
 import numpy as np
@@ -57,11 +57,21 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from kd_core import ros_convert
 from kd_core.errors import KdError
+from kd_core.lockstep import (
+    ClockWire,
+    ContactWrenchesWire,
+    JointStateWire,
+    NamedDoublesReader,
+    OdometryWire,
+    PhaseTimer,
+    WireFormatError,
+)
 from kd_core.node_main import run_node
 from kd_core.qos import STATE_QOS, STATUS_QOS
 from kd_core.robots import load_robot, robot_names
@@ -77,14 +87,16 @@ from kd_mujoco_bridge.safety import CommandGate
 from kd_mujoco_bridge.simulator import Simulator
 
 MODES = ("lockstep", "realtime")
+
+
+def _period_ns(rate_hz: float) -> int:
+    """Publishing period [ns of sim time] of a rate [Hz]; 0 Hz = every step (period 0)."""
+    rate = float(rate_hz)
+    return 0 if rate <= 0.0 else int(round(1e9 / rate))
+
+
 _PUBLISHER_CHECK_SEC = 0.1
 _SERVICE_PERIOD_SEC = 0.05  # spinning the executor costs ~1 ms of CPU: at most 20 times per second
-
-
-def _doubles(values: np.ndarray) -> array:
-    out = array("d")
-    out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
-    return out
 
 
 class MujocoBridge(Node):
@@ -104,6 +116,12 @@ class MujocoBridge(Node):
             ("lockstep_wait_sec", 1.0, "wall time to wait for the answer to a state [s], in [0, 60]"),
             ("command_timeout_sec", 0.02, "sim time after which a command is stale [s], in [0, 10]"),
             ("damping", -1.0, "joint damping [N m s/rad]; < 0: the robot's default"),
+            ("clock_rate_hz", 100.0, "/clock rate [Hz of sim time], in [0, 1000]; 0 = every step"),
+            (
+                "contacts_rate_hz",
+                0.0,
+                "/contact_wrenches rate [Hz of sim time], in [0, 1000]; 0 = every step",
+            ),
         ):
             self.declare_parameter(
                 name, default, ParameterDescriptor(description=description, dynamic_typing=True)
@@ -119,6 +137,14 @@ class MujocoBridge(Node):
             "status_rate_hz", 10.0, ParameterDescriptor(description="in [0.1, 100] Hz", dynamic_typing=True)
         )
         self.declare_parameter("body_collisions", False, read_only)
+        self.declare_parameter(
+            "timing_log_sec",
+            0.0,
+            ParameterDescriptor(
+                read_only=True,
+                description="log the loop's CPU per phase every this many wall seconds; 0 = off",
+            ),
+        )
 
         for name in (
             "lockstep_wait_sec",
@@ -126,6 +152,8 @@ class MujocoBridge(Node):
             "damping",
             "status_rate_hz",
             "initial_posture",
+            "clock_rate_hz",
+            "contacts_rate_hz",
         ):
             problem = self._parameter_problem(name, self.get_parameter(name).value)
             if problem:
@@ -149,6 +177,11 @@ class MujocoBridge(Node):
         )
         self.lockstep_wait_sec = float(self.get_parameter("lockstep_wait_sec").value)
         self.status_period_sec = 1.0 / float(self.get_parameter("status_rate_hz").value)
+        self.clock_period_ns = _period_ns(self.get_parameter("clock_rate_hz").value)
+        self.contacts_period_ns = _period_ns(self.get_parameter("contacts_rate_hz").value)
+        self._last_clock_ns = -(10**18)
+        self._last_contacts_ns = -(10**18)
+        self._publish_all = True  # the next state is published on every topic (start, reset)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.time_ns = 0
@@ -162,20 +195,34 @@ class MujocoBridge(Node):
         self.joint_pub = self.create_publisher(JointState, "/joint_states", STATE_QOS)
         self.status_pub = self.create_publisher(BridgeStatus, "~/status", STATUS_QOS)
         self.command_sub = self.create_subscription(
-            JointTorqueCommand, "/joint_torque_cmd", self._on_command, STATE_QOS
+            JointTorqueCommand, "/joint_torque_cmd", self._on_command, STATE_QOS, raw=True
         )
         self.create_service(ResetSimulation, "~/reset", self._on_reset)
         self.create_service(ApplyWrench, "~/apply_wrench", self._on_apply_wrench)
 
-        self._clock_msg = Clock()
-        self._base_msg = Odometry()
-        self._base_msg.header.frame_id = "world"
-        self._base_msg.child_frame_id = self.robot.base_frame
-        self._joint_msg = JointState()
-        self._joint_msg.name = list(self.robot.joint_names)
-        self._contact_msg = ContactWrenches()
-        self._contact_msg.header.frame_id = "world"
-        self._contact_msg.effectors = list(self.robot.effector_names)
+        # the state messages are published serialized: templates built once, rewritten in place
+        # (kd_core.lockstep wire codecs; the same standard messages on the wire)
+        n = self.robot.num_joints
+        base = Odometry()
+        base.header.frame_id = "world"
+        base.child_frame_id = self.robot.base_frame
+        joints = JointState()
+        joints.name = list(self.robot.joint_names)
+        joints.position = joints.velocity = joints.effort = [0.0] * n
+        contacts = ContactWrenches()
+        contacts.header.frame_id = "world"
+        contacts.effectors = list(self.robot.effector_names)
+        contacts.wrenches = [Wrench() for _ in contacts.effectors]
+        contacts.in_contact = [False] * len(contacts.effectors)
+        self._clock_wire = ClockWire(serialize_message(Clock()))
+        self._base_wire = OdometryWire(serialize_message(base))
+        self._joint_wire = JointStateWire(serialize_message(joints))
+        self._contact_wire = ContactWrenchesWire(serialize_message(contacts))
+        command = JointTorqueCommand()
+        command.joint_names = list(self.robot.joint_names)
+        command.torques = [0.0] * n
+        self._command_reader = NamedDoublesReader(serialize_message(command), 1)
+        self._contact_flags = np.zeros(len(self.robot.effector_names), dtype=bool)
         self._status_wall = time.monotonic()
         self._status_sim_ns = 0
         self._listened = {"clock": True, "base": True, "contacts": True, "joints": True}
@@ -210,11 +257,13 @@ class MujocoBridge(Node):
         "lockstep_wait_sec": (0.0, 60.0),
         "command_timeout_sec": (0.0, 10.0),
         "status_rate_hz": (0.1, 100.0),
+        "clock_rate_hz": (0.0, 1000.0),
+        "contacts_rate_hz": (0.0, 1000.0),
     }
 
     def _parameter_problem(self, name: str, value: Any) -> str | None:
         """Why ``value`` is not valid for parameter ``name`` (None if it is)."""
-        if name in ("lockstep_wait_sec", "command_timeout_sec", "status_rate_hz", "damping"):
+        if name in self._RANGES or name == "damping":
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
                 return f"{name}={value!r} must be a finite number"
             if name in self._RANGES:
@@ -236,6 +285,10 @@ class MujocoBridge(Node):
                 self.gate.timeout_ns = int(round(float(p.value) * 1e9))
             elif p.name == "status_rate_hz":
                 self.status_period_sec = 1.0 / float(p.value)
+            elif p.name == "clock_rate_hz":
+                self.clock_period_ns = _period_ns(p.value)
+            elif p.name == "contacts_rate_hz":
+                self.contacts_period_ns = _period_ns(p.value)
             elif p.name == "damping":
                 value = float(p.value)
                 self.gate.damping = (
@@ -244,12 +297,21 @@ class MujocoBridge(Node):
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ callbacks
-    def _on_command(self, msg: JointTorqueCommand) -> None:
-        stamp_ns = stamp_to_ns(msg.header.stamp)
-        torques = (
-            np.frombuffer(msg.torques, dtype=np.float64) if isinstance(msg.torques, array) else msg.torques
-        )
-        problem = self.gate.submit(stamp_ns, list(msg.joint_names), np.asarray(torques, dtype=float))
+    def _on_command(self, msg: bytes | JointTorqueCommand) -> None:
+        """A /joint_torque_cmd (serialized, as the subscription is raw; or a message) -> the gate."""
+        names: list[str] | None
+        try:
+            if not isinstance(msg, bytes):
+                raise WireFormatError("not serialized")
+            stamp_ns, names, (torques,) = self._command_reader.read(msg)
+        except (WireFormatError, struct.error):  # not the plain layout: let rclpy decode it
+            decoded = (
+                msg if isinstance(msg, JointTorqueCommand) else deserialize_message(msg, JointTorqueCommand)
+            )
+            stamp_ns, names = stamp_to_ns(decoded.header.stamp), list(decoded.joint_names)
+            torques = np.asarray(decoded.torques, dtype=float)
+        # names None: the serialized names equal the robot's, in order (what submit checks)
+        problem = self.gate.submit(stamp_ns, [] if names is None else names, torques)
         if problem is not None:
             self.last_message = f"rejected command at t={stamp_ns * 1e-9:.3f} s: {problem}"
             self.get_logger().warn(self.last_message, throttle_duration_sec=1.0)
@@ -274,6 +336,7 @@ class MujocoBridge(Node):
             self.gate.clear(not_before_ns=self.time_ns)
             self.steps = 0
             self.state_changed = True
+            self._publish_all = True
             response.success = True
             response.message = f"reset; the new state is stamped t={self.time_ns * 1e-9:.3f} s" + (
                 f" with terrain {terrain.names()}" if terrain is not None else ""
@@ -318,57 +381,49 @@ class MujocoBridge(Node):
         }
 
     def publish_state(self) -> None:
-        """Publish /clock, /base_state, /contact_wrenches, /joint_states (this order) for sim time t."""
+        """Publish /clock, /base_state, /contact_wrenches, /joint_states (this order) for sim time t.
+
+        /clock and /contact_wrenches at most every ``clock_rate_hz`` / ``contacts_rate_hz``
+        period of sim time (and after every reset); the two others every step.
+        """
         q, v = self.simulator.state()
         self._joint_velocity = v[6:]
         t = self.time_ns
         listened = self._listened
-        if listened["clock"]:
-            set_stamp(self._clock_msg.clock, t)
-            self.clock_pub.publish(self._clock_msg)
+        forced, self._publish_all = self._publish_all, False
+        if listened["clock"] and (forced or t - self._last_clock_ns >= self.clock_period_ns):
+            self._last_clock_ns = t
+            self._clock_wire.set_stamp(t)
+            self.clock_pub.publish(self._clock_wire.payload())
         if listened["base"]:
-            self._publish_base(q, v, t)
-        if listened["contacts"]:
+            base = self._base_wire
+            base.set_stamp(t)
+            base.pose[:] = q[0:7]
+            base.twist[:] = v[0:6]
+            self.base_pub.publish(base.payload())
+        if listened["contacts"] and (forced or t - self._last_contacts_ns >= self.contacts_period_ns):
+            self._last_contacts_ns = t
             self._publish_contacts(t)
         if listened["joints"]:
-            self._publish_joints(q, v, t)
-
-    def _publish_base(self, q: np.ndarray, v: np.ndarray, t: int) -> None:
-
-        base = self._base_msg
-        set_stamp(base.header.stamp, t)
-        pose = base.pose.pose
-        pose.position.x, pose.position.y, pose.position.z = float(q[0]), float(q[1]), float(q[2])
-        o = pose.orientation
-        o.x, o.y, o.z, o.w = float(q[3]), float(q[4]), float(q[5]), float(q[6])
-        twist = base.twist.twist
-        twist.linear.x, twist.linear.y, twist.linear.z = float(v[0]), float(v[1]), float(v[2])
-        twist.angular.x, twist.angular.y, twist.angular.z = float(v[3]), float(v[4]), float(v[5])
-        self.base_pub.publish(base)
+            joints = self._joint_wire
+            joints.set_stamp(t)
+            joints.position[:] = q[7:]
+            joints.velocity[:] = v[6:]
+            joints.effort[:] = self.simulator.last_torque
+            self.joint_pub.publish(joints.payload())
 
     def _publish_contacts(self, t: int) -> None:
-        contacts = self._contact_msg
-        set_stamp(contacts.header.stamp, t)
-        wrenches, flags = [], []
+        wire = self._contact_wire
+        wire.set_stamp(t)
         measured = self.simulator.contact_wrenches()
-        for name in contacts.effectors:
+        wrenches, flags = wire.wrenches, self._contact_flags
+        for k, name in enumerate(self.robot.effector_names):
             w = measured[name]
-            msg = Wrench()
-            msg.force.x, msg.force.y, msg.force.z = (float(x) for x in w.force)
-            msg.torque.x, msg.torque.y, msg.torque.z = (float(x) for x in w.torque)
-            wrenches.append(msg)
-            flags.append(bool(w.in_contact))
-        contacts.wrenches = wrenches
-        contacts.in_contact = flags
-        self.contact_pub.publish(contacts)
-
-    def _publish_joints(self, q: np.ndarray, v: np.ndarray, t: int) -> None:
-        joints = self._joint_msg
-        set_stamp(joints.header.stamp, t)
-        joints.position = _doubles(q[7:])
-        joints.velocity = _doubles(v[6:])
-        joints.effort = _doubles(self.simulator.last_torque)
-        self.joint_pub.publish(joints)
+            wrenches[k, 0:3] = w.force
+            wrenches[k, 3:6] = w.torque
+            flags[k] = w.in_contact
+        wire.set_flags(flags)
+        self.contact_pub.publish(wire.payload())
 
     def publish_status(self, now: float) -> None:
         wall = now - self._status_wall
@@ -418,6 +473,9 @@ class MujocoBridge(Node):
         pace_origin_wall = time.monotonic()
         pace_origin_ns = self.time_ns
         next_status = time.monotonic() + self.status_period_sec
+        timing_log_sec = float(self.get_parameter("timing_log_sec").value)
+        timer = PhaseTimer(("publish", "wait", "take", "step", "other")) if timing_log_sec > 0.0 else None
+        next_timing_log = time.monotonic() + timing_log_sec
         while context.ok():
             now = time.monotonic()
             if now >= next_publisher_check:
@@ -428,7 +486,11 @@ class MujocoBridge(Node):
                 self._refresh_subscriber_counts()
                 next_publisher_check = now + _PUBLISHER_CHECK_SEC
             self.state_changed = False
+            if timer is not None:
+                timer.mark("other")
             self.publish_state()
+            if timer is not None:
+                timer.mark("publish")
             if self.mode == "realtime" or not has_controller:
                 target = pace_origin_wall + (self.time_ns + self.dt_ns - pace_origin_ns) * 1e-9
                 while context.ok():
@@ -447,8 +509,12 @@ class MujocoBridge(Node):
                     if remaining <= 0.0:
                         break
                     ready = poller.wait(min(remaining, _SERVICE_PERIOD_SEC))
+                    if timer is not None:
+                        timer.mark("wait")
                     if ready:
                         poller.dispatch(ready)
+                        if timer is not None:
+                            timer.mark("take")
                     elif time.monotonic() >= next_service:
                         executor.spin_once(timeout_sec=0.0)
                         next_service = time.monotonic() + _SERVICE_PERIOD_SEC
@@ -461,7 +527,16 @@ class MujocoBridge(Node):
                 next_status = now + self.status_period_sec
             if self.state_changed or not context.ok():
                 continue  # a reset happened: publish the new state before stepping
+            if timer is not None:
+                timer.mark("other")
             self.step_once()
+            if timer is not None:
+                timer.mark("step")
+                timer.tick()
+                if now >= next_timing_log:
+                    self.get_logger().info(timer.line())
+                    timer.reset()
+                    next_timing_log = now + timing_log_sec
 
 
 def _spin(node: MujocoBridge) -> None:
