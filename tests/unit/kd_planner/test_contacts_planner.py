@@ -163,6 +163,25 @@ def test_pruned_surfaces_are_infeasible_choices(talos) -> None:
         )
 
 
+def test_surfaces_with_one_force_set_share_a_force_copy(talos) -> None:
+    """Hull copies of f: one per distinct friction pyramid among a contact's candidates."""
+    terrain, sequence = _small_walk(2)
+    settings = ContactPlannerSettings(dynamics_model="single_iteration", time_step=0.1)
+    problem = build_contact_problem(terrain, talos, sequence, settings)
+    k = problem.active[2][-1]
+    assert len(problem.candidates[2]) >= 2
+    copies = [
+        name for name in problem.program.names if name.startswith("F[2,") and name.endswith(f",{k}][0]")
+    ]
+    assert len(copies) == 1  # every tile is flat with mu = 0.7
+    slippery = Terrain(terrain.surfaces[:1] + (_tile("b", 0.25, 0.5, z=0.02, mu=0.4),) + terrain.surfaces[2:])
+    problem = build_contact_problem(slippery, talos, sequence, settings)
+    copies = [
+        name for name in problem.program.names if name.startswith("F[2,") and name.endswith(f",{k}][0]")
+    ]
+    assert len(copies) == 2
+
+
 def test_hull_and_big_m_agree_and_hull_bound_is_tighter(talos) -> None:
     terrain, sequence = _small_walk(2)
     out = {}

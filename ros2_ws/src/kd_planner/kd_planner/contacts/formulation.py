@@ -898,14 +898,27 @@ def build_contact_problem(
                     forces[(n, k)] = f
                 continue
             options = [(r, H) for r, H in surface_binaries[n] if r >= 0]
+            # Surfaces with the same force set K_r = {C_r f <= 0, n_r^T f <= f_max} (same normal,
+            # pyramid axes and friction: flat stones, the treads of a stair) share one copy,
+            # F in (sum_r H_r) K: for identical convex K containing 0, sum_r H_r K = (sum_r H_r) K, so
+            # this is the same hull (same relaxation, same integral points) with fewer variables.
+            force_classes: dict[tuple[float, ...], tuple[int, Affine]] = {}
+            for r, H in options:
+                s = terrain.surfaces[r]
+                key = tuple(np.round(np.concatenate([_friction_rows(s).ravel(), s.normal]), 12).tolist())
+                if key in force_classes:
+                    first, used = force_classes[key]
+                    force_classes[key] = (first, used + H)
+                else:
+                    force_classes[key] = (r, H)
             for k in knots:
                 if hull:
                     parts = []
-                    for r, H in options:
+                    for r, used in force_classes.values():
                         s = terrain.surfaces[r]
                         F = B.add_variables(f"F[{n},{s.name},{k}]", 3)
                         B.add_inequality(F.transform(_friction_rows(s)))
-                        B.add_inequality(F.dot(s.normal) - H * f_max)
+                        B.add_inequality(F.dot(s.normal) - used * f_max)
                         parts.append(F)
                     if not parts:
                         forces[(n, k)] = Affine.zeros(3)
