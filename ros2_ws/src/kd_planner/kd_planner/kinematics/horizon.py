@@ -648,7 +648,8 @@ def _bounds(
     hi = np.full((t_count, nv), np.inf)
     lo[:, 6:] = np.minimum(robot.q_lower - qj, 0.0)
     hi[:, 6:] = np.maximum(robot.q_upper - qj, 0.0)
-    vlim = problem.settings.velocity_limit_scale * robot.v_max[None, :] * problem.dts[:, None]
+    # (1 - 1e-9): an active speed row then stays within v_max after the Lie-group round trip.
+    vlim = (1.0 - 1e-9) * problem.settings.velocity_limit_scale * robot.v_max[None, :] * problem.dts[:, None]
     dj = q[1:, 7:] - q[:-1, 7:]
     return lo, hi, np.minimum(-vlim - dj, 0.0), np.maximum(vlim - dj, 0.0)
 

@@ -36,10 +36,10 @@ from kd_planner.kinematics.swing import FREE, STANCE, SWING, build_effector_refe
 from kd_planner.kinematics.tasks import KinematicsEvaluator, configuration_difference
 
 # Relative cost decrease below which the per-knot IK (17) stops iterating a knot: when (17) is
-# the final answer (horizon off, and inside the consensus without horizon), and when the
-# sequential horizon problem (18) refines it afterwards (then only its starting point matters;
-# the final cost of (18) on the shipped motions is the same to 5 digits, with a third fewer
-# IK iterations).
+# the final answer (horizon off, inside the consensus without horizon, or with obstacles), and
+# when the sequential horizon problem (18) refines it afterwards (then only its starting point
+# matters; the final cost of (18) on the shipped motions is the same to 5 digits, with a third
+# fewer IK iterations).
 IK_COST_TOLERANCE = 1e-10
 IK_COST_TOLERANCE_BEFORE_HORIZON = 1e-4
 
@@ -276,8 +276,11 @@ def solve_kinematics(
     if q_init is not None and np.asarray(q_init).shape != (problem.num_knots, robot.nq):
         q_init = None
     horizon_follows = settings.horizon and settings.horizon_max_iterations > 0
-    # With the horizon problem after it, (17) only provides its starting point.
-    ik_tolerance = IK_COST_TOLERANCE_BEFORE_HORIZON if horizon_follows else IK_COST_TOLERANCE
+    # With the horizon problem after it, (17) only provides its starting point. Not with
+    # obstacles: the consensus (19) is sensitive to where its first whole-body solve starts
+    # (solo12/step_over_box ends with a lower cost, CoM error and slip from the precise start).
+    loose = horizon_follows and not settings.obstacles
+    ik_tolerance = IK_COST_TOLERANCE_BEFORE_HORIZON if loose else IK_COST_TOLERANCE
     q, ik_report = solve_iterative_ik(problem, q_init, cost_tolerance=ik_tolerance)
     if check_reach:
         positions, _ = _forward(problem, q)
