@@ -2,6 +2,7 @@
 """Benchmark of the kino-dynamic planner (thesis Fig. 3): every shipped motion, one case each.
 
     scripts/bench/kinodynamic.py --json PATH [--robot solo12] [--motion trot] [--iterations K]
+                                 [--scaling-knots 200] [--only-scaling]
 
 Writes ``{"cases": [...]}``, one case per motion with: robot, motion, knots,
 kd_iterations, dynamics_sec, kinematics_sec, total_sec, com_error_max_m,
@@ -147,10 +148,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--scaling-knots", type=int, default=200, help="timesteps of the re-discretized cases (0: skip them)"
     )
+    parser.add_argument("--only-scaling", action="store_true", help="run only the re-discretized cases")
     args = parser.parse_args(argv)
     names = list_motions()
     cases = []
-    for full in names:
+    for full in [] if args.only_scaling else names:
         robot_name, motion = full.split("/")
         if args.robot and robot_name != args.robot:
             continue
