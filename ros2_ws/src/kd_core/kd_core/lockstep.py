@@ -32,11 +32,14 @@ class StatePair:
         joints, base = self.joints, self.base
         if joints is None or base is None:
             return None
-        stamp = stamp_to_ns(joints.header.stamp)
-        if stamp != stamp_to_ns(base.header.stamp) or stamp == self.last_stamp_ns:
+        return self.due_at(stamp_to_ns(joints.header.stamp), stamp_to_ns(base.header.stamp))
+
+    def due_at(self, joints_ns: int, base_ns: int) -> int | None:
+        """The same rule on the stamps [ns] of the latest joint and base states (< 0: none yet)."""
+        if joints_ns < 0 or joints_ns != base_ns or joints_ns == self.last_stamp_ns:
             return None
-        self.last_stamp_ns = stamp
-        return stamp
+        self.last_stamp_ns = joints_ns
+        return joints_ns
 
 
 def read_base_state(base: Any, q: np.ndarray, v: np.ndarray) -> None:

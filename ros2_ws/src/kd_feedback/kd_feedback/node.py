@@ -36,9 +36,9 @@ Parameters: ``robot`` (solo12|talos, read-only), ``friction`` (0.7),
 
 from __future__ import annotations
 
+import struct
 import threading
 import time
-from array import array
 from typing import Any
 
 import numpy as np
@@ -50,17 +50,28 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from kd_core import ros_convert
 from kd_core.errors import KdError
-from kd_core.lockstep import PhaseTimer, StatePair, read_base_state
+from kd_core.lockstep import (
+    NamedDoublesReader,
+    PhaseTimer,
+    StatePair,
+    TorqueCommandWire,
+    WireFormatError,
+    read_base_state,
+    read_contact_flags,
+    read_odometry,
+    read_stamp,
+)
 from kd_core.node_main import run_node
 from kd_core.qos import STATE_QOS, STATUS_QOS
 from kd_core.robots import load_robot, robot_names
-from kd_core.stamps import stamp_to_ns
+from kd_core.stamps import set_stamp, stamp_to_ns
 from kd_feedback.controller import Controller, ControllerSettings, MeasuredState, TickReport
 from kd_msgs.msg import ContactWrenches, ControllerStatus, JointTorqueCommand
 from kd_msgs.srv import ComputeGains, ExecutePlan
@@ -89,10 +100,16 @@ class StatePoller:
             self.wait_set = rclpy_implementation.WaitSet(len(subscriptions), 0, 0, 0, 0, 0, context.handle)
 
     def spin_once(self, timeout_sec: float) -> int:
-        """Wait up to ``timeout_sec`` for data, then dispatch every pending message; returns the count."""
+        """Wait up to ``timeout_sec`` for data, then take one message of each ready subscription.
+
+        Returns the number of callbacks run. A take that finds nothing costs as much as one
+        that finds a message, so only ready subscriptions are taken (in the given order); a
+        second queued message makes the next wait return at once.
+        """
         if self.timer is not None:
             self.timer.mark("take")
-        handles = [sub.handle for sub in self.subscriptions]
+        subscriptions = self.subscriptions
+        handles = [sub.handle for sub in subscriptions]
         with self.context.handle:
             for handle in handles:
                 handle.__enter__()
@@ -101,18 +118,19 @@ class StatePoller:
                 for handle in handles:
                     self.wait_set.add_subscription(handle)
                 self.wait_set.wait(int(timeout_sec * 1e9))
+                ready = self.wait_set.get_ready_entities("subscription")
             finally:
                 for handle in handles:
                     handle.__exit__(None, None, None)
         if self.timer is not None:
             self.timer.mark("wait")
         count = 0
-        for sub in self.subscriptions:
-            while True:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is None:
-                    break
+        for sub, handle in zip(subscriptions, handles):
+            if handle.pointer not in ready:
+                continue
+            with handle:
+                taken = handle.take_message(sub.msg_type, sub.raw)
+            if taken is not None:
                 sub.callback(taken[0])
                 count += 1
         return count
@@ -173,8 +191,22 @@ class FeedbackNode(Node):
         self.q = np.zeros(self.robot.nq)
         self.v = np.zeros(self.robot.nv)
         self.joint_index: np.ndarray | None = None  # message order -> pinocchio order
-        self.command = JointTorqueCommand()
-        self.command.joint_names = list(self.robot.joint_names)
+        # the 1 kHz messages travel serialized (kd_core.lockstep wire codecs): the state
+        # subscriptions are raw, the command is a template rewritten in place
+        command = JointTorqueCommand()
+        command.joint_names = list(self.robot.joint_names)
+        command.torques = [0.0] * self.n
+        self.command = TorqueCommandWire(serialize_message(command))
+        joints = JointState()
+        joints.name = list(self.robot.joint_names)
+        self.joint_reader = NamedDoublesReader(serialize_message(joints), 3)
+        self.joint_names: list[str] | None = None  # names of the last /joint_states if not pinocchio's
+        self.joint_q = np.zeros(self.n)  # latest /joint_states, pinocchio order
+        self.joint_v = np.zeros(self.n)
+        self.joint_stamp = -1
+        self.base_q = np.zeros(7)  # latest /base_state
+        self.base_v = np.zeros(6)
+        self.base_stamp = -1
         self.contacts: dict[str, bool] | None = None
         self.contacts_stamp = -1
         self.state = StatePair()  # the latest /joint_states and /base_state, the tick rule
@@ -207,15 +239,27 @@ class FeedbackNode(Node):
         # order matters for the poller: contacts and base before the joint states that close a step
         self.tick_subscriptions = [
             tick.create_subscription(
-                ContactWrenches, "/contact_wrenches", self._on_contacts, STATE_QOS, callback_group=tick_group
+                ContactWrenches,
+                "/contact_wrenches",
+                self._on_contacts,
+                STATE_QOS,
+                callback_group=tick_group,
+                raw=True,
             ),
             tick.create_subscription(
-                Odometry, "/base_state", self._on_base_state, STATE_QOS, callback_group=tick_group
+                Odometry, "/base_state", self._on_base_state, STATE_QOS, callback_group=tick_group, raw=True
             ),
             tick.create_subscription(
-                JointState, "/joint_states", self._on_joint_states, STATE_QOS, callback_group=tick_group
+                JointState,
+                "/joint_states",
+                self._on_joint_states,
+                STATE_QOS,
+                callback_group=tick_group,
+                raw=True,
             ),
-            tick.create_subscription(Clock, "/clock", self._on_clock, STATE_QOS, callback_group=tick_group),
+            tick.create_subscription(
+                Clock, "/clock", self._on_clock, STATE_QOS, callback_group=tick_group, raw=True
+            ),
         ]
         self.create_service(ExecutePlan, "~/execute", self._on_execute, callback_group=service_group)
         self.create_service(Trigger, "~/stop", self._on_stop, callback_group=service_group)
@@ -261,22 +305,70 @@ class FeedbackNode(Node):
 
     # -- state subscriptions and the tick --------------------------------------------------------
 
-    def _on_clock(self, msg: Clock) -> None:
-        self.sim_time_ns = stamp_to_ns(msg.clock)
+    def _on_clock(self, msg: bytes | Clock) -> None:
+        self.sim_time_ns = stamp_to_ns(msg.clock) if isinstance(msg, Clock) else read_stamp(msg)
 
-    def _on_contacts(self, msg: ContactWrenches) -> None:
+    def _on_contacts(self, msg: bytes | ContactWrenches) -> None:
         try:
+            if isinstance(msg, bytes):
+                try:
+                    self.contacts_stamp, self.contacts = read_contact_flags(msg)
+                    return
+                except (WireFormatError, struct.error):
+                    msg = deserialize_message(msg, ContactWrenches)
             self.contacts = {name: bool(flag) for name, flag in zip(msg.effectors, msg.in_contact)}
             self.contacts_stamp = stamp_to_ns(msg.header.stamp)
         except Exception as exc:  # a malformed message must not stop the node
             self.get_logger().warning(f"bad /contact_wrenches ignored: {exc}")
 
-    def _on_joint_states(self, msg: JointState) -> None:
-        self.state.joints = msg
+    def _on_joint_states(self, msg: bytes | JointState) -> None:
+        """Store the latest /joint_states in pinocchio order; tick if its base state is there."""
+        try:
+            names: list[str] | None
+            if isinstance(msg, bytes):
+                try:
+                    stamp, names, (position, velocity, _) = self.joint_reader.read(msg)
+                except (WireFormatError, struct.error):
+                    msg = deserialize_message(msg, JointState)
+            if not isinstance(msg, bytes):
+                stamp, names = stamp_to_ns(msg.header.stamp), list(msg.name)
+                position = np.asarray(msg.position, dtype=float)
+                velocity = np.asarray(msg.velocity, dtype=float)
+            if names is None:  # the robot's joints in pinocchio order (serialized names compared)
+                order = None
+            else:
+                if names != self.joint_names or self.joint_index is None:
+                    self.joint_index = self._joint_order(names)
+                    self.joint_names = names
+                order = self.joint_index
+            if position.size != len(names or self.robot.joint_names) or velocity.size != position.size:
+                raise KdError(f"/joint_states has {position.size} positions and {velocity.size} velocities")
+            if order is None:
+                self.joint_q[:] = position
+                self.joint_v[:] = velocity
+            else:
+                self.joint_q[:] = position[order]
+                self.joint_v[:] = velocity[order]
+            self.joint_stamp = stamp
+        except Exception as exc:  # a malformed message must not stop the node
+            self.get_logger().warning(f"bad /joint_states ignored: {exc}", throttle_duration_sec=1.0)
+            return
         self._try_tick()
 
-    def _on_base_state(self, msg: Odometry) -> None:
-        self.state.base = msg
+    def _on_base_state(self, msg: bytes | Odometry) -> None:
+        """Store the latest /base_state (q[0:7], v[0:6] layout); tick if its joint state is there."""
+        try:
+            if isinstance(msg, bytes):
+                try:
+                    self.base_stamp = read_odometry(msg, self.base_q, self.base_v)
+                except (WireFormatError, struct.error):
+                    msg = deserialize_message(msg, Odometry)
+            if not isinstance(msg, bytes):
+                read_base_state(msg, self.base_q, self.base_v)
+                self.base_stamp = stamp_to_ns(msg.header.stamp)
+        except Exception as exc:
+            self.get_logger().warning(f"bad /base_state ignored: {exc}", throttle_duration_sec=1.0)
+            return
         self._try_tick()
 
     def _joint_order(self, names: list[str]) -> np.ndarray:
@@ -290,27 +382,23 @@ class FeedbackNode(Node):
         return np.array([lookup[n] for n in expected])
 
     def _try_tick(self) -> None:
-        stamp = self.state.due()
+        stamp = self.state.due_at(self.joint_stamp, self.base_stamp)
         if stamp is None:
             return
-        js, base = self.state.joints, self.state.base
         try:
-            self._tick(js, base, stamp)
+            self._tick(stamp)
         except Exception as exc:  # never leave a state unanswered: damping-free zero command
             self.get_logger().error(f"tick failed: {type(exc).__name__}: {exc}")
-            self.command.header.stamp = js.header.stamp
-            self.command.torques = array("d", bytes(8 * self.n))
-            self.command_pub.publish(self.command)
+            self.command.set_stamp(stamp)
+            self.command.torques[:] = 0.0
+            self.command_pub.publish(self.command.payload())
 
-    def _tick(self, js: JointState, base: Odometry, stamp: int) -> None:
-        if self.joint_index is None or len(js.name) != self.n:
-            self.joint_index = self._joint_order(list(js.name))
+    def _tick(self, stamp: int) -> None:
         q, v = self.q, self.v
-        read_base_state(base, q, v)
-        position = np.asarray(js.position, dtype=float)
-        velocity = np.asarray(js.velocity, dtype=float)
-        q[7:] = position[self.joint_index]
-        v[6:] = velocity[self.joint_index]
+        q[0:7] = self.base_q
+        v[0:6] = self.base_v
+        q[7:] = self.joint_q
+        v[6:] = self.joint_v
         t = stamp * 1e-9
         timer = self.timer
         if timer is not None:
@@ -319,17 +407,10 @@ class FeedbackNode(Node):
             report = self.controller.tick(MeasuredState(t, q, v, self.contacts))
         if timer is not None:
             timer.mark("controller")
-        self.command.header.stamp = js.header.stamp
-        self.command.torques = array("d", report.tau.tobytes())
-        self.command_pub.publish(self.command)
-        if timer is not None:
-            timer.mark("publish")
-            timer.tick()
-            now = time.monotonic()
-            if now >= self._next_timing_log:
-                self.get_logger().info(timer.line())
-                timer.reset()
-                self._next_timing_log = now + self.timing_log_sec
+        command = self.command
+        command.set_stamp(stamp)
+        command.torques[:] = report.tau
+        self.command_pub.publish(command.payload())
         self.last_report = report
         self.qp_times[self.qp_count % _QP_WINDOW] = report.qp_time_us
         self.qp_count += 1
@@ -339,12 +420,20 @@ class FeedbackNode(Node):
                 (self.desired_msg, report.momentum_desired),
                 (self.measured_msg, report.momentum_measured),
             ):
-                msg.header.stamp = js.header.stamp
+                set_stamp(msg.header.stamp, stamp)
                 tw = msg.twist
                 tw.linear.x, tw.linear.y, tw.linear.z = float(value[0]), float(value[1]), float(value[2])
                 tw.angular.x, tw.angular.y, tw.angular.z = float(value[3]), float(value[4]), float(value[5])
             self.desired_pub.publish(self.desired_msg)
             self.measured_pub.publish(self.measured_msg)
+        if timer is not None:
+            timer.mark("publish")
+            timer.tick()
+            now = time.monotonic()
+            if now >= self._next_timing_log:
+                self.get_logger().info(timer.line())
+                timer.reset()
+                self._next_timing_log = now + self.timing_log_sec
 
     # -- status --------------------------------------------------------------------------------
 
