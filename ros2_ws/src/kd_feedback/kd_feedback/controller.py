@@ -606,7 +606,8 @@ class Controller:
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
                 raise KdError("state holds NaN or inf")
         t = float(measured.t)
-        base_velocity = _rotation(q[3:7]) @ v[:3]
+        self.state.update(q, v)
+        base_velocity = self.state.base_rotation @ v[:3]
         if self._last_base is not None and self._base_jumped(q, v, t, base_velocity):
             if self.mode == "balance":
                 self._balance = None  # state jumped (e.g. reset): re-capture
@@ -614,7 +615,6 @@ class Controller:
         self._last_base = q[:3].copy()
         self._last_base_velocity = base_velocity
         self._last_time = t
-        self.state.update(q, v)
 
         if self._pending is not None:
             plan, gains, delay = self._pending

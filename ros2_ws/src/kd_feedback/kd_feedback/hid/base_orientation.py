@@ -84,7 +84,7 @@ class BaseOrientationTask(Task):
 
     def compute_target(self, state: DynamicsState, layout: VariableLayout) -> np.ndarray:
         _, b = self._get(layout)
-        R = state.data.oMi[1].rotation  # base placement (free-flyer joint), computed by update()
+        R = state.base_rotation
         world = self.kp * pin.log3(self.rotation @ R.T)
         world += self.angular_acceleration
         world += self.kd * self.angular_velocity

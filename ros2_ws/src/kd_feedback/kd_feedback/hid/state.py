@@ -34,6 +34,7 @@ class DynamicsState:
         M (nv, nv): joint-space inertia; nle (nv,): n(q, q̇).
         A (6, nv): centroidal momentum matrix; dA_v (6,): Ȧ q̇; h (6,): A q̇ = [l; k].
         com (3,): CoM [m], world frame.
+        base_rotation (3, 3): world rotation of the base (free-flyer joint).
     """
 
     def __init__(self, robot: RobotModel) -> None:
@@ -50,6 +51,7 @@ class DynamicsState:
         self.dA_v = np.zeros(6)
         self.h = np.zeros(6)
         self.com = np.zeros(3)
+        self.base_rotation = np.eye(3)
         self._zero = np.zeros(self.nv)
         self._lower = np.tri(self.nv, k=-1, dtype=bool)  # strictly lower triangle
         self.frame_ids = {e.name: robot.frame_id(e.name) for e in robot.end_effectors}
@@ -71,6 +73,7 @@ class DynamicsState:
         pin.computeCentroidalMomentumTimeVariation(model, data, self.q, self.v, self._zero)
         self.h[:] = data.hg.vector
         self.dA_v[:] = data.dhg.vector
+        self.base_rotation[:] = data.oMi[1].rotation
         pin.updateFramePlacements(model, data)
         self._fresh.clear()
 
