@@ -118,3 +118,18 @@ def test_infeasible_program() -> None:
     assert res.status == "infeasible"
     assert res.x is None
     assert res.gap == np.inf
+
+
+def test_relaxation_the_fast_solver_does_not_settle_is_solved_again_carefully() -> None:
+    from kd_planner.contacts.branch_and_bound import _Relaxations
+
+    program, _ = _assignment_problem(0)
+    nb = program.binaries.size
+    reference = _Relaxations(program, BranchAndBoundSettings()).solve(np.zeros(nb), np.ones(nb), 10.0)
+    relax = _Relaxations(program, BranchAndBoundSettings())
+    relax.settings.max_iter = 1  # the fast solver now stops at its iteration limit
+    status, x, bound = relax.solve(np.zeros(nb), np.ones(nb), 10.0)
+    assert relax.retries == 1
+    assert status == reference[0] == "solved" and x is not None
+    assert bound == pytest.approx(reference[2], abs=1e-6)
+    assert program.max_violation(x) < 1e-6

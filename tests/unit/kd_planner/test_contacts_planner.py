@@ -196,7 +196,8 @@ def test_hull_and_big_m_agree_and_hull_bound_is_tighter(talos) -> None:
         _, _, root_bound = relax.solve(np.zeros(nb), np.ones(nb), 10.0)
         out[formulation] = (plan_contacts(terrain, talos, sequence, settings).objective, root_bound)
     assert out["hull"][0] == pytest.approx(out["big_m"][0], rel=1e-4)
-    assert out["hull"][1] >= out["big_m"][1] - 1e-7
+    # each bound is exact to the solver tolerance (1e-7 abs + 1e-7 rel), so equal bounds may differ by 2e-7
+    assert out["hull"][1] >= out["big_m"][1] - 1e-6
 
 
 def _check_plan(result, terrain, robot, sequence, settings) -> None:

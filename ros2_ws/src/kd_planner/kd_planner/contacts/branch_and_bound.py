@@ -28,8 +28,10 @@ Solves a ``MixedIntegerConicProgram`` (convex except for x_i in {0,1}):
 * **Warm start.** Clarabel 0.11 has no interior-point warm start of its
   iterates, so what carries over between nodes is the solver itself: one
   ``DefaultSolver`` whose right-hand side ``b`` is updated (``solver.update``)
-  per node, keeping the symbolic KKT factorization, the problem equilibration
-  and all allocations of the root.
+  per node, keeping the symbolic KKT factorization and all allocations of the
+  root. It runs without equilibration and iterative refinement; a relaxation
+  it does not settle (anything but Solved / PrimalInfeasible) is solved again
+  by a second, careful solver (see ``_Relaxations``).
 * **Termination.** Stop when UB - LB <= max(abs_gap, rel_gap |UB|), or when
   the node or time limit is hit; the result then carries the best incumbent,
   the global bound (minimum over open nodes) and the gap, never hangs.
@@ -97,18 +99,40 @@ class BranchAndBoundResult:
 
 
 class _Relaxations:
-    """One Clarabel solver reused for every box on the binaries."""
+    """Clarabel solvers reused for every box on the binaries: a fast one, and a careful one for
+    the relaxations the fast one does not settle.
+
+    The fast solver skips the equilibration and the iterative refinement of the KKT solves (the
+    problem's variables are already scaled to O(1) by the formulation); it halves the time of a
+    relaxation on the 8-contact scenarios with the same bounds. Its "Solved" and "PrimalInfeasible"
+    answers are checked by Clarabel against the unscaled data with the full tolerances, so they are
+    kept; anything else (AlmostSolved, AlmostPrimalInfeasible, numerical trouble, iteration limit)
+    is solved again by the careful solver (equilibration and refinement on).
+    """
 
     def __init__(self, program: MixedIntegerConicProgram, settings: BranchAndBoundSettings) -> None:
         self.program = program
-        cones = []
+        self.cones = []
         for kind, dim in program.cones:
             if kind == "zero":
-                cones.append(clarabel.ZeroConeT(dim))
+                self.cones.append(clarabel.ZeroConeT(dim))
             elif kind == "nonneg":
-                cones.append(clarabel.NonnegativeConeT(dim))
+                self.cones.append(clarabel.NonnegativeConeT(dim))
             else:
-                cones.append(clarabel.SecondOrderConeT(dim))
+                self.cones.append(clarabel.SecondOrderConeT(dim))
+        self.careful_settings = self._settings(settings)
+        self.settings = self._settings(settings)
+        self.settings.equilibrate_enable = False
+        self.settings.iterative_refinement_enable = False
+        self.solver = clarabel.DefaultSolver(
+            program.P, program.q, program.A, program.b, self.cones, self.settings
+        )
+        self.careful: clarabel.DefaultSolver | None = None
+        self.count = 0
+        self.retries = 0
+
+    @staticmethod
+    def _settings(settings: BranchAndBoundSettings) -> clarabel.DefaultSettings:
         s = clarabel.DefaultSettings()
         s.verbose = False
         s.presolve_enable = False  # keeps every row, so b can be updated in place
@@ -119,19 +143,32 @@ class _Relaxations:
         # One thread: the relaxations are small, and Clarabel's thread pool costs more than it gains
         # (3x slower per solve on a loaded 2-core machine).
         s.max_threads = 1
-        self.settings = s
-        self.solver = clarabel.DefaultSolver(program.P, program.q, program.A, program.b, cones, s)
-        self.count = 0
+        return s
+
+    def _run(self, careful: bool, b: np.ndarray, time_left: float):
+        if careful and self.careful is None:
+            p = self.program
+            self.careful = clarabel.DefaultSolver(p.P, p.q, p.A, p.b, self.cones, self.careful_settings)
+        solver = self.careful if careful else self.solver
+        assert solver is not None
+        settings = self.careful_settings if careful else self.settings
+        settings.time_limit = max(time_left, 1e-3)
+        solver.update(b=b, settings=settings)
+        return solver.solve()
 
     def solve(
         self, lower: np.ndarray, upper: np.ndarray, time_left: float
     ) -> tuple[str, np.ndarray | None, float]:
         """Status ("solved" | "infeasible" | "failed"), x and the lower bound of the box."""
         self.count += 1
-        self.solver.update(b=self.program.bounds_vector(lower, upper))
-        self.settings.time_limit = max(time_left, 1e-3)
-        sol = self.solver.solve()
+        b = self.program.bounds_vector(lower, upper)
+        t0 = time.perf_counter()
+        sol = self._run(False, b, time_left)
         status = str(sol.status)
+        if status not in ("Solved", "PrimalInfeasible"):
+            self.retries += 1
+            sol = self._run(True, b, time_left - (time.perf_counter() - t0))
+            status = str(sol.status)
         if status in _SOLVED:
             x = np.array(sol.x)
             bound = min(float(sol.obj_val), float(sol.obj_val_dual)) + self.program.c0
