@@ -21,6 +21,7 @@ from kdtools.launcher import Graph, NodeSpec
 from kdtools.ros_helpers import Client
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from kd_core.robots import load_robot
@@ -457,3 +458,52 @@ def test_base_state_carries_pinocchio_conventions(solo: Any) -> None:
     )
     client.node.destroy_subscription(subscription)
     assert reset(client).success
+
+
+def test_clock_is_decimated_while_the_state_goes_out_every_step(solo: Any) -> None:
+    """/clock every 10 ms of sim time (clock_rate_hz default 100), /base_state every 1 ms step.
+
+    The state messages travel serialized from templates: decoded by rclpy here, they carry
+    the stamps and values of one consistent state (tested field by field elsewhere).
+    """
+    graph, client, samples = solo
+    clocks: list[Clock] = []
+    client.subscribe("/clock", Clock, clocks.append, depth=200)
+    client.spin_until(lambda: len(clocks) >= 3, 30.0)
+    samples.base.clear()
+    clocks.clear()
+    client.spin_until(lambda: len(clocks) >= 12, 60.0)
+    assert len(clocks) >= 12
+    clock_ns = np.array([c.clock.sec * 10**9 + c.clock.nanosec for c in clocks])
+    base_ns = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in samples.base])
+    assert np.all(np.diff(clock_ns) % 10_000_000 == 0) and np.all(np.diff(clock_ns) > 0)
+    steps = np.diff(base_ns)
+    assert steps.size > 20 and np.all(steps % 1_000_000 == 0)
+    assert np.median(steps) == 1_000_000  # a best-effort sample may skip some, most are consecutive
+    for m in samples.base[-5:]:
+        o = m.pose.pose.orientation
+        assert abs(o.x**2 + o.y**2 + o.z**2 + o.w**2 - 1.0) < 1e-9  # a whole, consistent pose
+
+
+def test_publication_rates_are_validated(solo: Any) -> None:
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    graph, client, samples = solo
+
+    def set_double(name: str, value: float) -> Any:
+        parameter = ParameterMsg(
+            name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        )
+        request = SetParameters.Request(parameters=[parameter])
+        return client.call("/mujoco_bridge/set_parameters", SetParameters, request, 10.0).results[0]
+
+    for name in ("clock_rate_hz", "contacts_rate_hz"):
+        result = set_double(name, -1.0)
+        assert not result.successful and name in result.reason
+        result = set_double(name, 5000.0)
+        assert not result.successful and name in result.reason
+    assert set_double("clock_rate_hz", 100.0).successful
+    assert set_double("contacts_rate_hz", 0.0).successful
+    assert graph.alive()

@@ -8,7 +8,14 @@ sim step, ``/clock``, ``/base_state``, ``/contact_wrenches`` and last
 each; when it holds a ``/joint_states`` and a ``/base_state`` with the same stamp
 (checked on every arrival; never twice for one stamp) it ticks the controller once
 and publishes exactly one ``/joint_torque_cmd`` stamped t. ``/contact_wrenches`` of
-that stamp give the contact flags (else the previous ones).
+that stamp give the contact flags (else the previous ones). ``/clock`` comes at the
+bridge's ``clock_rate_hz`` (100 Hz by default); nothing in the tick depends on it.
+
+Wire: the four state subscriptions are raw (serialized CDR) and read by
+``kd_core.lockstep`` (stamps and float64 arrays straight from the buffer, the joint
+names compared as serialized bytes with the robot's, decoded only when they differ;
+any other layout falls back to rclpy's deserialization), and the command is a
+serialized template rewritten in place; no message object is built per tick.
 
 The tick never raises: the controller falls back to a safe command on any failure
 and counts it. Balance starts with the first state. Services: ``~/execute``
@@ -31,7 +38,9 @@ MultiThreadedExecutor: about half the lockstep rate of "split" in our measuremen
 
 Parameters: ``robot`` (solo12|talos, read-only), ``friction`` (0.7),
 ``lowpass_cutoff_hz`` (50), ``status_rate_hz`` (10), ``momentum_rate_hz`` (100),
-``executor`` (poll|split|single|multi, read-only).
+``executor`` (poll|split|single|multi, read-only), ``timing_log_sec`` (0 = off; else
+the tick thread logs its CPU per phase, wait / take / controller / publish, every that
+many wall seconds: ``scripts/bench/closed_loop.py``).
 """
 
 from __future__ import annotations

@@ -2,13 +2,22 @@ r"""The ``mujoco_bridge`` ROS 2 node: a ``Simulator`` on the graph.
 
 Run: ``python -m kd_mujoco_bridge.node --ros-args -p robot:=talos -p mode:=lockstep``.
 
-Topics (graph protocol, ARCHITECTURE.md §2), published every step in this
-order (a topic nobody subscribes to is skipped, re-checked every 0.1 s), all
-stamped with the sim time t of the state:
-``/clock``, ``/base_state`` (nav_msgs/Odometry: pose in world, twist in the
-base frame = pinocchio v[0:6]), ``/contact_wrenches`` (world frame, on the
-robot, torque about the effector frame origin), then ``/joint_states``
-(pinocchio joint order; effort = torque applied during the previous step).
+Topics (graph protocol, ARCHITECTURE.md §2), published in this order (a topic
+nobody subscribes to is skipped, re-checked every 0.1 s), all stamped with the
+sim time t of the state:
+``/clock`` (every ``clock_rate_hz`` period of sim time, default 100 Hz: nothing
+in the graph needs it per step), ``/base_state`` (nav_msgs/Odometry: pose in
+world, twist in the base frame = pinocchio v[0:6]; every step),
+``/contact_wrenches`` (world frame, on the robot, torque about the effector
+frame origin; every ``contacts_rate_hz`` period, default 0 = every step,
+because the feedback node reads its contact flags each tick), then
+``/joint_states`` (pinocchio joint order; effort = torque applied during the
+previous step; every step). The first state and the state after a reset go
+out on every topic. The 1 kHz messages are published serialized from
+templates rewritten in place (``kd_core.lockstep`` wire codecs: the standard
+message types on the wire, no Python->C conversion per step), and
+``/joint_torque_cmd`` is taken serialized and read without building a
+message (falling back to rclpy's decoding for any other layout).
 Subscribed: ``/joint_torque_cmd``. ``~/status`` (kd_msgs/BridgeStatus) at
 ``status_rate_hz`` of wall time. Services ``~/reset``, ``~/apply_wrench``.
 
@@ -40,7 +49,11 @@ time), ``damping`` (N m s/rad; < 0 = the robot's posture-hold K_d:
 name; "" = the robot's reference posture) or ``initial_q`` (nq values; empty =
 use the posture), both placed with the lowest foot on z = 0, ``terrain_file``
 (YAML ``surfaces: [{name, vertices, friction}]``; "" = floor plane only),
-``status_rate_hz`` (10), ``body_collisions`` (false, read-only).
+``status_rate_hz`` (10), ``body_collisions`` (false, read-only),
+``clock_rate_hz`` (100 Hz of sim time, in [0, 1000]; 0 = every step),
+``contacts_rate_hz`` (0 = every step, in [0, 1000]), ``timing_log_sec`` (0 =
+off; else the loop logs its thread CPU per phase, publish / wait / take / step
+/ other, every that many wall seconds: ``scripts/bench/closed_loop.py``).
 """
 
 from __future__ import annotations
@@ -384,35 +397,41 @@ class MujocoBridge(Node):
         """Publish /clock, /base_state, /contact_wrenches, /joint_states (this order) for sim time t.
 
         /clock and /contact_wrenches at most every ``clock_rate_hz`` / ``contacts_rate_hz``
-        period of sim time (and after every reset); the two others every step.
+        period of sim time (and for the first state and after a reset); the two others every
+        step. Every message is filled first and then published in one burst, so that the
+        controller usually finds the whole state ready when it wakes up (one wake per step).
         """
         q, v = self.simulator.state()
         self._joint_velocity = v[6:]
         t = self.time_ns
         listened = self._listened
         forced, self._publish_all = self._publish_all, False
-        if listened["clock"] and (forced or t - self._last_clock_ns >= self.clock_period_ns):
+        clock = listened["clock"] and (forced or t - self._last_clock_ns >= self.clock_period_ns)
+        contacts = listened["contacts"] and (forced or t - self._last_contacts_ns >= self.contacts_period_ns)
+        if contacts:
+            self._last_contacts_ns = t
+            self._fill_contacts(t)
+        base = self._base_wire
+        base.set_stamp(t)
+        base.pose[:] = q[0:7]
+        base.twist[:] = v[0:6]
+        joints = self._joint_wire
+        joints.set_stamp(t)
+        joints.position[:] = q[7:]
+        joints.velocity[:] = v[6:]
+        joints.effort[:] = self.simulator.last_torque
+        if clock:
             self._last_clock_ns = t
             self._clock_wire.set_stamp(t)
             self.clock_pub.publish(self._clock_wire.payload())
         if listened["base"]:
-            base = self._base_wire
-            base.set_stamp(t)
-            base.pose[:] = q[0:7]
-            base.twist[:] = v[0:6]
             self.base_pub.publish(base.payload())
-        if listened["contacts"] and (forced or t - self._last_contacts_ns >= self.contacts_period_ns):
-            self._last_contacts_ns = t
-            self._publish_contacts(t)
+        if contacts:
+            self.contact_pub.publish(self._contact_wire.payload())
         if listened["joints"]:
-            joints = self._joint_wire
-            joints.set_stamp(t)
-            joints.position[:] = q[7:]
-            joints.velocity[:] = v[6:]
-            joints.effort[:] = self.simulator.last_torque
             self.joint_pub.publish(joints.payload())
 
-    def _publish_contacts(self, t: int) -> None:
+    def _fill_contacts(self, t: int) -> None:
         wire = self._contact_wire
         wire.set_stamp(t)
         measured = self.simulator.contact_wrenches()
@@ -423,7 +442,6 @@ class MujocoBridge(Node):
             wrenches[k, 3:6] = w.torque
             flags[k] = w.in_contact
         wire.set_flags(flags)
-        self.contact_pub.publish(wire.payload())
 
     def publish_status(self, now: float) -> None:
         wall = now - self._status_wall
