@@ -149,7 +149,19 @@ def main(argv: list[str] | None = None) -> int:
         "--scaling-knots", type=int, default=200, help="timesteps of the re-discretized cases (0: skip them)"
     )
     parser.add_argument("--only-scaling", action="store_true", help="run only the re-discretized cases")
+    parser.add_argument(
+        "--cpu-time",
+        action="store_true",
+        help="time the dynamics/kinematics stages in process CPU seconds (steadier on a shared machine)",
+    )
     args = parser.parse_args(argv)
+    if args.cpu_time:
+        import types
+
+        import kd_planner.kinodynamic as kinodynamic
+
+        # The planner times its stages with time.perf_counter; give it the process CPU clock.
+        kinodynamic.time = types.SimpleNamespace(perf_counter=time.process_time)  # type: ignore[assignment]
     names = list_motions()
     cases = []
     for full in [] if args.only_scaling else names:
@@ -173,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
         "cases": cases,
         "scaling": scaling,
         "environment": {
+            "clock": "process_time" if args.cpu_time else "perf_counter",
             "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
             "cpu_count": os.cpu_count(),
         },
