@@ -8,16 +8,18 @@ dq = (dq_1, ..., dq_{N-1}) and solves one sparse QP
     s.t.    q_min - q_t,j <= dq_t,j <= q_max - q_t,j                                      (18f)
             -v_max Delta_t <= q_t,j - q_{t-1},j + dq_t,j - dq_{t-1},j <= v_max Delta_t
 
-then sets q^k_t = q^{k-1}_t (+) alpha dq_t with a backtracking alpha in {1, 1/2, 1/4}
-on the true (nonlinear) cost; lambda is raised when no alpha decreases the cost.
-Each residual touches at most three consecutive knots (accelerations), so the
-Hessian J^T J is block-banded with bandwidth 2 knots: it is assembled sparse
-(scipy CSC) and solved by a banded Cholesky factorization inside a primal
-active-set loop on the bound rows (exact when it settles; cost linear in N),
-falling back to a sparse interior-point method (Clarabel) when general rows
-(joint-speed limits) are active, see ``solve_sparse_qp``. Iterations stop when
-the relative cost decrease falls below ``horizon_tolerance`` (the sequential
-convex method of Sec. 4.2.2).
+then sets q^k_t = q^{k-1}_t (+) dq_t, the step refined by chord corrections
+and, if it does not decrease the true (nonlinear) cost, backtracked (alpha in
+{1, 1/2, 1/4}); lambda is raised when no alpha decreases the cost (see
+``solve_horizon``). Each residual touches at most three consecutive knots
+(accelerations), so the Hessian J^T J is block-banded with bandwidth 2 knots:
+it is assembled in knot blocks (``normal_equations``, from the batched
+residuals of ``linearization``) straight into LAPACK band storage, and the QP is
+solved by a primal active-set method on that band (``solve_banded_qp``: bounds
+by identity rows, joint-speed rows by their Schur complement; exact when it
+settles, cost linear in N), falling back to a sparse interior-point method
+(Clarabel) when it does not. Iterations stop when the relative cost decrease
+falls below ``horizon_tolerance`` (the sequential convex method of Sec. 4.2.2).
 """
 
 from __future__ import annotations
@@ -702,9 +704,10 @@ def solve_horizon(
     Gauss-Newton step overshoot (its second-order effect on the stance feet);
     the corrections pull the trial point back onto the linearized constraints at
     the cost of one residual evaluation and one banded back-substitution each.
-    A correction is kept only if it lowers the true cost and keeps the joint
-    speed rows; if the refined step does not decrease the cost, the step is
-    backtracked (alpha in {1/2, 1/4}) and finally the damping raised.
+    A correction is kept only if it lowers the true cost (and is shortened to
+    keep the joint-speed rows); if the refined step does not decrease the cost,
+    the step is backtracked (alpha in {1/2, 1/4}, each refined the same way) and
+    finally the damping raised.
     """
     s = problem.settings
     damping_scale = 1.0

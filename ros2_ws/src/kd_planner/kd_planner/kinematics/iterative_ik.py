@@ -9,9 +9,12 @@ the extrapolation only saves iterations), iterate k = 1, 2, ...:
               |q_t,j + dq_j - q_{t-1},j| <= v_max Delta_t   (joint speed limits)
     q_t^k = q_t^{k-1} (+) dq                                                (17b)
 
-with q_{t-1}, v_{t-1} fixed, so only the Jacobians with respect to knot t enter,
-solved as a dense QP by proxsuite. Iterations stop when ||dq||_inf or the
-decrease of the cost is below the tolerance (the convergence test of Sec. 4.2.1).
+with q_{t-1}, v_{t-1} fixed, so only the Jacobians with respect to knot t enter
+(``linearization.linearize_knot``), solved as a dense bound-constrained QP by a
+primal active-set method (exact; proxsuite as the fallback, ``KnotQpSolver``).
+Iterations stop when ||dq||_inf or the decrease of the cost (measured, or
+predicted by the Gauss-Newton model for the last step) is below the tolerance
+(the convergence test of Sec. 4.2.1).
 The step dq here plays the role of v_t delta_t in (17b).
 """
 
