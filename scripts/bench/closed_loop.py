@@ -38,6 +38,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import yaml
+
 ROOT = Path(__file__).resolve().parents[2]
 for sub in ("scripts", "ros2_ws/src/kd_core", "ros2_ws/src/kd_mujoco_bridge", "ros2_ws/src/kd_feedback"):
     if str(ROOT / sub) not in sys.path:
@@ -84,7 +86,9 @@ def weighted_phases(lines: list[tuple[int, dict[str, float]]]) -> dict[str, floa
     return {k: sum(n * p[k] for n, p in lines) / total for k in keys}
 
 
-def bench_robot(robot: str, sim_sec: float, warmup_sec: float, log_dir: Path, timing_sec: float) -> dict:
+def bench_robot(
+    robot: str, sim_sec: float, warmup_sec: float, log_dir: Path, timing_sec: float, bridge_extra: dict
+) -> dict:
     from kdtools.launcher import Graph, NodeSpec
     from kdtools.ros_helpers import Client
 
@@ -92,7 +96,7 @@ def bench_robot(robot: str, sim_sec: float, warmup_sec: float, log_dir: Path, ti
 
     specs = [
         NodeSpec("mujoco_bridge", "kd_mujoco_bridge.node",
-                 {"robot": robot, "mode": "lockstep", "timing_log_sec": timing_sec},
+                 {"robot": robot, "mode": "lockstep", "timing_log_sec": timing_sec, **bridge_extra},
                  wait_services=["/mujoco_bridge/reset"], wait_topics=["/joint_states"]),
         NodeSpec("feedback", "kd_feedback.node", {"robot": robot, "timing_log_sec": timing_sec},
                  wait_services=["/feedback/execute"]),
@@ -154,12 +158,28 @@ def main() -> int:
     parser.add_argument("--warmup-sec", type=float, default=2.0, help="wall seconds before measuring")
     parser.add_argument("--timing-log-sec", type=float, default=1.0, help="nodes' timing log period")
     parser.add_argument("--label", default="", help="free text stored in the JSON (e.g. the commit)")
+    parser.add_argument(
+        "--bridge-param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="extra bridge parameter (YAML value), e.g. contacts_rate_hz=250; repeatable",
+    )
     args = parser.parse_args()
+    bridge_extra = {}
+    for item in args.bridge_param:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            parser.error(f"--bridge-param {item!r}: expected NAME=VALUE")
+        bridge_extra[name] = yaml.safe_load(value)
     rows = []
     load_start = list(os.getloadavg())
     for robot in args.robots:
         with tempfile.TemporaryDirectory(prefix=f"kd_closed_loop_{robot}_") as tmp:
-            row = bench_robot(robot, args.sim_sec, args.warmup_sec, Path(tmp), args.timing_log_sec)
+            row = bench_robot(
+                robot, args.sim_sec, args.warmup_sec, Path(tmp), args.timing_log_sec, bridge_extra
+            )
+        row["bridge_parameters"] = bridge_extra
         print(json.dumps(row), flush=True)
         rows.append(row)
     out = Path(args.json)

@@ -21,6 +21,7 @@ from sensor_msgs.msg import JointState
 
 from kd_core.lockstep import (
     ClockWire,
+    ContactFlagsReader,
     ContactWrenchesWire,
     JointStateWire,
     NamedDoublesReader,
@@ -200,3 +201,27 @@ def test_phase_timer_charges_cpu_to_phases() -> None:
     assert timer.ticks == 0 and timer.summary()["total"] == 0.0
     with pytest.raises(ValueError, match="distinct"):
         PhaseTimer(("a", "a"))
+
+
+def test_contact_flags_reader_reuses_the_dict_until_flags_change() -> None:
+    effectors = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
+    template = ContactWrenches()
+    template.effectors = effectors
+    template.wrenches = [Wrench() for _ in effectors]
+    template.in_contact = [True] * 4
+    wire = ContactWrenchesWire(serialize_message(template))
+    reader = ContactFlagsReader()
+    wire.set_stamp(1)
+    stamp, first = reader.read(wire.payload())
+    assert stamp == 1 and first == dict.fromkeys(effectors, True)
+    wire.set_stamp(2)
+    wire.wrenches[:] = 1.0  # wrenches change, flags do not
+    stamp, second = reader.read(wire.payload())
+    assert stamp == 2 and second is first
+    wire.set_flags(np.array([True, False, True, True]))
+    _, third = reader.read(wire.payload())
+    assert third is not first and third == {**dict.fromkeys(effectors, True), "FR_FOOT": False}
+    template.effectors = ["a", "b", "c", "d"]  # other names, same flags
+    template.in_contact = [True, False, True, True]
+    _, fourth = reader.read(serialize_message(template))
+    assert list(fourth) == ["a", "b", "c", "d"] and fourth["b"] is False

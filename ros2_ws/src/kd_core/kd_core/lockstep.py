@@ -342,6 +342,35 @@ def read_odometry(buf: bytes, q: np.ndarray, v: np.ndarray) -> int:
     return stamp
 
 
+class ContactFlagsReader:
+    """Reads the in_contact flags of serialized kd_msgs/ContactWrenches, caching the result.
+
+    ``read(buf)`` returns ``(stamp_ns, flags)``; ``flags`` (effector -> in contact) is the
+    same dict object as long as the effector names (compared as serialized bytes) and the
+    flags do not change, so a reader of it must not modify it.
+    """
+
+    def __init__(self) -> None:
+        self._names = b""
+        self._flags = b""
+        self._dict: dict[str, bool] = {}
+
+    def read(self, buf: bytes) -> tuple[int, dict[str, bool]]:
+        c = _Cursor(buf)
+        stamp = _header(c)
+        c.align(4)
+        start = c.pos
+        same_names = c.skip_strings(self._names)
+        names_block = bytes(buf[start : c.pos]) if not same_names else self._names
+        c.doubles(6 * c.u32())
+        offset, count = c.octets()
+        flags = bytes(buf[offset : offset + count])
+        if not same_names or flags != self._flags:
+            self._dict = read_contact_flags(buf)[1]
+            self._names, self._flags = names_block, flags
+        return stamp, self._dict
+
+
 def read_contact_flags(buf: bytes) -> tuple[int, dict[str, bool]]:
     """Serialized kd_msgs/ContactWrenches -> (stamp [ns], effector -> in_contact)."""
     c = _Cursor(buf)

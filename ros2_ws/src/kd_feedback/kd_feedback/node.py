@@ -67,13 +67,13 @@ from std_srvs.srv import Trigger
 from kd_core import ros_convert
 from kd_core.errors import KdError
 from kd_core.lockstep import (
+    ContactFlagsReader,
     NamedDoublesReader,
     PhaseTimer,
     StatePair,
     TorqueCommandWire,
     WireFormatError,
     read_base_state,
-    read_contact_flags,
     read_odometry,
     read_stamp,
 )
@@ -213,6 +213,7 @@ class FeedbackNode(Node):
         self.joint_q = np.zeros(self.n)  # latest /joint_states, pinocchio order
         self.joint_v = np.zeros(self.n)
         self.joint_stamp = -1
+        self.contact_reader = ContactFlagsReader()
         self.base_q = np.zeros(7)  # latest /base_state
         self.base_v = np.zeros(6)
         self.base_stamp = -1
@@ -321,7 +322,7 @@ class FeedbackNode(Node):
         try:
             if isinstance(msg, bytes):
                 try:
-                    self.contacts_stamp, self.contacts = read_contact_flags(msg)
+                    self.contacts_stamp, self.contacts = self.contact_reader.read(msg)
                     return
                 except (WireFormatError, struct.error):
                     msg = deserialize_message(msg, ContactWrenches)

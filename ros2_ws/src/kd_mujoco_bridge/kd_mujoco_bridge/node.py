@@ -482,6 +482,9 @@ class MujocoBridge(Node):
         blocks on the command subscription only; the executor, which serves
         ``~/reset``, ``~/apply_wrench`` and parameter requests, is spun every
         ``_SERVICE_PERIOD_SEC`` of wall time and whenever the loop waits anyway.
+        That housekeeping (executor, ``~/status``, subscriber counts) runs right
+        after the state is published, while the controller computes its answer,
+        not between the answer and the step.
         """
         context = self.context
         poller = SubscriptionPoller(context, [self.command_sub])
@@ -495,6 +498,13 @@ class MujocoBridge(Node):
         timer = PhaseTimer(("publish", "wait", "take", "step", "other")) if timing_log_sec > 0.0 else None
         next_timing_log = time.monotonic() + timing_log_sec
         while context.ok():
+            self.state_changed = False
+            if timer is not None:
+                timer.mark("other")
+            self.publish_state()
+            if timer is not None:
+                timer.mark("publish")
+            # housekeeping while the controller computes its answer (off the lockstep critical path)
             now = time.monotonic()
             if now >= next_publisher_check:
                 controller_now = self.command_sub.get_publisher_count() > 0
@@ -503,12 +513,14 @@ class MujocoBridge(Node):
                 has_controller = controller_now
                 self._refresh_subscriber_counts()
                 next_publisher_check = now + _PUBLISHER_CHECK_SEC
-            self.state_changed = False
+            if now >= next_service:
+                executor.spin_once(timeout_sec=0.0)  # services (a reset sets state_changed), parameters
+                next_service = time.monotonic() + _SERVICE_PERIOD_SEC
+            if now >= next_status:
+                self.publish_status(now)
+                next_status = now + self.status_period_sec
             if timer is not None:
                 timer.mark("other")
-            self.publish_state()
-            if timer is not None:
-                timer.mark("publish")
             if self.mode == "realtime" or not has_controller:
                 target = pace_origin_wall + (self.time_ns + self.dt_ns - pace_origin_ns) * 1e-9
                 while context.ok():
@@ -536,13 +548,6 @@ class MujocoBridge(Node):
                     elif time.monotonic() >= next_service:
                         executor.spin_once(timeout_sec=0.0)
                         next_service = time.monotonic() + _SERVICE_PERIOD_SEC
-            now = time.monotonic()
-            if now >= next_service:
-                executor.spin_once(timeout_sec=0.0)  # services and parameter requests
-                next_service = now + _SERVICE_PERIOD_SEC
-            if now >= next_status:
-                self.publish_status(now)
-                next_status = now + self.status_period_sec
             if self.state_changed or not context.ok():
                 continue  # a reset happened: publish the new state before stepping
             if timer is not None:
