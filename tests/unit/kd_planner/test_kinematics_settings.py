@@ -41,6 +41,12 @@ def test_defaults_and_overrides() -> None:
         ({"weight_com": float("nan")}, r"weight_com=nan is out of range"),
         ({"ik_max_iterations": 0}, r"ik_max_iterations=0 is out of range \[1, 1000\]"),
         ({"ik_max_iterations": 2.5}, "expected an integer"),
+        ({"horizon_corrections": -1}, r"horizon_corrections=-1 is out of range \[0, 100\]"),
+        ({"ik_cost_tolerance": 2.0}, r"ik_cost_tolerance=2.0 is out of range \[0, 1\]"),
+        (
+            {"ik_cost_tolerance_before_horizon": -1e-3},
+            r"ik_cost_tolerance_before_horizon=-0.001 is out of range",
+        ),
         ({"horizon": 1}, "expected true or false"),
         ({"weight_com": "big"}, "expected a number"),
         ({"obstacles": {"type": "box"}}, "expected a list"),

@@ -35,9 +35,6 @@ from scipy.linalg import LinAlgError, lapack, solveh_banded
 from kd_planner.kinematics.linearization import Linearization, StructuredJacobians, linearize
 from kd_planner.kinematics.problem import KinematicProblem
 
-# Chord corrections per sequential iteration (see ``solve_horizon``).
-HORIZON_CORRECTIONS = 3
-
 
 @dataclass(frozen=True)
 class HorizonReport:
@@ -697,7 +694,7 @@ def solve_horizon(
     the first QP's active set.
 
     Each sequential iteration linearizes at q, solves the QP for the step x and
-    then refines it with up to ``HORIZON_CORRECTIONS`` chord corrections: with
+    then refines it with up to ``settings.horizon_corrections`` chord corrections: with
     the residuals rho(q (+) x) at the trial point and the same Jacobians and
     factorization, x <- x + c with (J^T J + lambda I) c = -(J^T rho(q (+) x) + lambda x)
     on the free variables. The large contact and CoM weights make the plain
@@ -773,13 +770,13 @@ def _corrected_step(
     vlo: np.ndarray,
     vhi: np.ndarray,
 ) -> tuple[np.ndarray, float]:
-    """q (+) step refined by up to ``HORIZON_CORRECTIONS`` chord corrections; (q_new, true cost)."""
+    """q (+) step refined by up to ``settings.horizon_corrections`` chord corrections; (q_new, true cost)."""
     s = problem.settings
     knots = lin.knots
     candidate = apply_step(problem, q, step.ravel(), 1.0)
     trial = linearize(problem, candidate, knots, derivatives=False)
     new_cost = float(np.sum(trial.cost))
-    for _ in range(HORIZON_CORRECTIONS if solved is not None else 0):
+    for _ in range(s.horizon_corrections if solved is not None else 0):
         assert solved is not None
         dc = solved.solve_reduced(-(_gradient(lin, trial.residual) + damping * step))
         if dc is None:

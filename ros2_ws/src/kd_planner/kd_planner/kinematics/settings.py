@@ -46,9 +46,15 @@ class KinematicsSettings:
         hand_swing_height_m: the same for effectors whose role is "hand" [m].
         ik_max_iterations: iterations k of problem (17) per knot.
         ik_tolerance: stop (17) when the step infinity-norm is below [rad or m].
+        ik_cost_tolerance: stop (17) at a knot when the model-predicted relative cost decrease
+            is below this (the precise start, used when no horizon problem follows or with
+            obstacles).
+        ik_cost_tolerance_before_horizon: the same when (18) follows and only needs (17) as a
+            starting point.
         horizon: run the time-horizon problem (18) after (17).
         horizon_max_iterations: sequential convex iterations of (18).
         horizon_tolerance: relative cost decrease below which (18) stops.
+        horizon_corrections: chord corrections per (18) iteration, reusing its factorization.
         enforce_velocity_limits: joint velocity limits as QP inequalities.
         velocity_limit_scale: fraction of robot.v_max used as the limit.
         reach_tolerance_m: a stance effector farther than this from its contact
@@ -77,9 +83,12 @@ class KinematicsSettings:
     hand_swing_height_m: float = 0.0
     ik_max_iterations: int = 6
     ik_tolerance: float = 1e-5
+    ik_cost_tolerance: float = 1e-10
+    ik_cost_tolerance_before_horizon: float = 1e-4
     horizon: bool = True
     horizon_max_iterations: int = 6
     horizon_tolerance: float = 1e-3
+    horizon_corrections: int = 3
     enforce_velocity_limits: bool = True
     velocity_limit_scale: float = 1.0
     reach_tolerance_m: float = 0.02
@@ -98,6 +107,9 @@ class KinematicsSettings:
         _check_range("hand_swing_height_m", self.hand_swing_height_m, 0.0, 1.0)
         _check_int("ik_max_iterations", self.ik_max_iterations, 1, 1000)
         _check_range("ik_tolerance", self.ik_tolerance, 1e-12, 1.0)
+        _check_range("ik_cost_tolerance", self.ik_cost_tolerance, 0.0, 1.0)
+        _check_range("ik_cost_tolerance_before_horizon", self.ik_cost_tolerance_before_horizon, 0.0, 1.0)
+        _check_int("horizon_corrections", self.horizon_corrections, 0, 100)
         _check_int("horizon_max_iterations", self.horizon_max_iterations, 0, 1000)
         _check_range("horizon_tolerance", self.horizon_tolerance, 0.0, 1.0)
         _check_range("velocity_limit_scale", self.velocity_limit_scale, 1e-3, 10.0)

@@ -35,14 +35,6 @@ from kd_planner.kinematics.settings import KinematicsSettings
 from kd_planner.kinematics.swing import FREE, STANCE, SWING, build_effector_references
 from kd_planner.kinematics.tasks import KinematicsEvaluator, configuration_difference
 
-# Relative cost decrease below which the per-knot IK (17) stops iterating a knot: when (17) is
-# the final answer (horizon off, inside the consensus without horizon, or with obstacles), and
-# when the sequential horizon problem (18) refines it afterwards (then only its starting point
-# matters; the final cost of (18) on the shipped motions is the same to 5 digits, with a third
-# fewer IK iterations).
-IK_COST_TOLERANCE = 1e-10
-IK_COST_TOLERANCE_BEFORE_HORIZON = 1e-4
-
 
 def _quat_xyzw(rotation: np.ndarray) -> np.ndarray:
     quat = pin.Quaternion(rotation)
@@ -280,7 +272,9 @@ def solve_kinematics(
     # obstacles: the consensus (19) is sensitive to where its first whole-body solve starts
     # (solo12/step_over_box ends with a lower cost, CoM error and slip from the precise start).
     loose = horizon_follows and not settings.obstacles
-    ik_tolerance = IK_COST_TOLERANCE_BEFORE_HORIZON if loose else IK_COST_TOLERANCE
+    # Only its starting point matters to (18): the final cost of (18) on the shipped motions is the
+    # same to 5 digits with a third fewer IK iterations.
+    ik_tolerance = settings.ik_cost_tolerance_before_horizon if loose else settings.ik_cost_tolerance
     q, ik_report = solve_iterative_ik(problem, q_init, cost_tolerance=ik_tolerance)
     if check_reach:
         positions, _ = _forward(problem, q)
