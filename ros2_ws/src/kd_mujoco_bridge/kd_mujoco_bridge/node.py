@@ -9,8 +9,11 @@ sim time t of the state:
 in the graph needs it per step), ``/base_state`` (nav_msgs/Odometry: pose in
 world, twist in the base frame = pinocchio v[0:6]; every step),
 ``/contact_wrenches`` (world frame, on the robot, torque about the effector
-frame origin; every ``contacts_rate_hz`` period, default 0 = every step,
-because the feedback node reads its contact flags each tick), then
+frame origin; every ``contacts_rate_hz`` period, default 250 Hz = every 4th
+step: the feedback node reads only the contact flags from it, for touch-down
+detection while balancing, where 3 ms of age is within the touch-down blend,
+and computing + sending it every step costs the bridge ~100 us of CPU per
+step; 0 = every step), then
 ``/joint_states`` (pinocchio joint order; effort = torque applied during the
 previous step; every step). The first state and the state after a reset go
 out on every topic. The 1 kHz messages are published serialized from
@@ -51,7 +54,7 @@ use the posture), both placed with the lowest foot on z = 0, ``terrain_file``
 (YAML ``surfaces: [{name, vertices, friction}]``; "" = floor plane only),
 ``status_rate_hz`` (10), ``body_collisions`` (false, read-only),
 ``clock_rate_hz`` (100 Hz of sim time, in [0, 1000]; 0 = every step),
-``contacts_rate_hz`` (0 = every step, in [0, 1000]), ``timing_log_sec`` (0 =
+``contacts_rate_hz`` (250 Hz of sim time, in [0, 1000]; 0 = every step), ``timing_log_sec`` (0 =
 off; else the loop logs its thread CPU per phase, publish / wait / take / step
 / other, every that many wall seconds: ``scripts/bench/closed_loop.py``).
 """
@@ -132,7 +135,7 @@ class MujocoBridge(Node):
             ("clock_rate_hz", 100.0, "/clock rate [Hz of sim time], in [0, 1000]; 0 = every step"),
             (
                 "contacts_rate_hz",
-                0.0,
+                250.0,
                 "/contact_wrenches rate [Hz of sim time], in [0, 1000]; 0 = every step",
             ),
         ):
