@@ -14,8 +14,11 @@ for ``--stop-after-fall-sec`` is cut short (``stopped_early``): nothing useful f
 
 Per case (``cases``): robot, motion, plan_status (the planner's status, or ``error: ...``),
 gains_status, plan_sec, gains_sec (wall, with ``*_cpu_sec`` process CPU), sim_sec (simulated),
-wall_sec / cpu_sec of the closed loop, fell (base height below 0.5 of the initial one, or base
-tilt > 45 deg, at any time after the reset), first_fall_time_sec (plan time, i.e. from the plan
+wall_sec / cpu_sec of the closed loop, fell (base height below 0.5 of the planned one at that
+time -- the first knot's before the plan, the last knot's after it -- or base tilt > 45 deg,
+at any tick after the reset; a plan may crouch below half its initial height, e.g. Solo12
+step_over_box to 0.49, so the initial height alone would call its tracked execution a fall;
+below_half_initial_height reports that literal test too), first_fall_time_sec (plan time, i.e. from the plan
 start), max_tilt_deg, min_base_height_ratio, com_rms_m / com_max_m (and lmom/amom, from
 ``kdtools.report.tracking_summary``: the measured CoM c(q) against the plan's during the plan),
 saturation_fraction_max (the largest, over joints, fraction of executing ticks whose commanded
@@ -37,6 +40,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse
+import dataclasses
 import json
 import platform
 import sys
@@ -64,12 +68,14 @@ from kd_core.plan import FeedbackGains, MotionPlan  # noqa: E402
 from kd_core.robots import RobotModel, load_robot  # noqa: E402
 from kd_feedback.controller import (  # noqa: E402
     Controller,
+    ControllerSettings,
     MeasuredState,
     SimulatorInterface,
     TickReport,
     run_closed_loop,
 )
 from kd_feedback.gains.compute import compute_gains  # noqa: E402
+from kd_feedback.hid import HidSettings  # noqa: E402
 from kd_mujoco_bridge.simulator import Simulator  # noqa: E402
 from kd_planner.kinodynamic import plan_motion  # noqa: E402
 from kd_planner.motion_file import list_motions, load_motion  # noqa: E402
@@ -82,11 +88,13 @@ SATURATION_RATIO = 0.999  # |tau| / tau_max at or above this is a saturated comm
 class _Recorder:
     """Per-tick measured state, contact flags and controller report of one closed-loop run."""
 
-    def __init__(self, robot: RobotModel, effectors: tuple[str, ...], fall_height: float) -> None:
+    def __init__(self, robot: RobotModel, plan: MotionPlan) -> None:
         self.robot = robot
         self.data = robot.create_data()
-        self.effectors = effectors
-        self.fall_height = fall_height
+        self.effectors = plan.effectors
+        self.plan_times = plan.times
+        self.plan_height = plan.q[:, 2]
+        self.started = False
         self.t: list[float] = []
         self.q: list[np.ndarray] = []
         self.v: list[np.ndarray] = []
@@ -107,7 +115,16 @@ class _Recorder:
         contacts = state.contacts or {}
         self.flags.append(np.array([bool(contacts.get(e, False)) for e in self.effectors]))
         self.reports.append(report)
-        self.fallen.append(bool(q[2] < self.fall_height or np.rad2deg(tilt(q)) > FALL_TILT_DEG))
+        self.fallen.append(bool(q[2] < self.fall_height(report) or np.rad2deg(tilt(q)) > FALL_TILT_DEG))
+
+    def fall_height(self, report: TickReport) -> float:
+        """FALL_HEIGHT_RATIO x the planned base height now (first knot before the plan, last after)."""
+        if report.mode == "execute":
+            self.started = True
+            reference = float(np.interp(report.plan_time_sec, self.plan_times, self.plan_height))
+        else:
+            reference = float(self.plan_height[-1] if self.started else self.plan_height[0])
+        return FALL_HEIGHT_RATIO * reference
 
     def fallen_for(self, seconds: float, dt: float) -> bool:
         n = int(round(seconds / dt))
@@ -165,9 +182,9 @@ def _execute(
     sim = Simulator(robot, terrain=plan.terrain)
     sim.reset(plan.q[0], plan.v[0])
     interface = SimulatorInterface(sim, robot)
-    controller = Controller(robot)
+    controller = Controller(robot, args.settings)
     dt = controller.settings.dt
-    recorder = _Recorder(robot, plan.effectors, FALL_HEIGHT_RATIO * float(plan.q[0][2]))
+    recorder = _Recorder(robot, plan)
     wall, cpu = time.perf_counter(), time.process_time()
     run_closed_loop(controller, interface, args.balance_sec, recorder)
     balance_ticks = len(recorder.reports)
@@ -229,6 +246,7 @@ def _execute(
         "first_fall_time_sec": first,
         "max_tilt_deg": float(np.max(tilts)),
         "min_base_height_ratio": float(np.min(heights) / plan.q[0][2]),
+        "below_half_initial_height": bool(np.any(heights < FALL_HEIGHT_RATIO * plan.q[0][2])),
         "com_rms_m": summary.get("com_rms_m"),
         "com_max_m": summary.get("com_max_m"),
         "lmom_rms": summary.get("lmom_rms_kg_m_per_s"),
@@ -280,6 +298,16 @@ def write(path: Path, cases: list[dict[str, Any]], meta: dict[str, Any]) -> None
     tmp.replace(path)
 
 
+def _overrides(items: list[str], option: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise SystemExit(f"{option} {item!r}: expected NAME=VALUE")
+        out[name] = json.loads(value)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--json", type=Path, required=True)
@@ -288,15 +316,36 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--balance-sec", type=float, default=0.5)
     parser.add_argument("--tail-sec", type=float, default=1.0)
     parser.add_argument("--stop-after-fall-sec", type=float, default=0.5)
+    parser.add_argument(
+        "--hid",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a HidSettings field for the runs (repeatable; experiments)",
+    )
+    parser.add_argument(
+        "--controller",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="override a ControllerSettings field for the runs (repeatable; experiments)",
+    )
     parser.add_argument("--merge", type=Path, nargs="+", help="merge these result files into --json")
     args = parser.parse_args(argv)
+    hid_overrides = _overrides(args.hid, "--hid")
+    controller_overrides = _overrides(args.controller, "--controller")
+    args.settings = ControllerSettings(
+        hid=dataclasses.replace(HidSettings(), **hid_overrides), **controller_overrides
+    )
     meta = {
         "host": platform.node(),
         "load_average": list(os.getloadavg()),
         "balance_sec": args.balance_sec,
         "tail_sec": args.tail_sec,
-        "fall": f"base height < {FALL_HEIGHT_RATIO} x initial or tilt > {FALL_TILT_DEG} deg",
+        "fall": f"base height < {FALL_HEIGHT_RATIO} x planned or tilt > {FALL_TILT_DEG} deg",
         "saturation_ratio": SATURATION_RATIO,
+        "hid_overrides": hid_overrides,
+        "controller_overrides": controller_overrides,
     }
     if args.merge:
         merged: dict[tuple[str, str], dict[str, Any]] = {}
