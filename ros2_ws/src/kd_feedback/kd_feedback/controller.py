@@ -192,6 +192,11 @@ class ControllerSettings:
             may be lower than the terrain model says, or the body sank meanwhile).
         settle_max_sec: after a landing touch-down, longest time the balance posture
             reference follows the measured joints while the CoM returns [s].
+        plan_swing_weight: weight of the swing-foot task while a plan executes (balance
+            keeps ``hid.weight_swing``, which the landing of airborne feet needs). Measured
+            with ``scripts/bench/execution.py``: at 1.0 the swing legs' accelerations win
+            over the vertical momentum rate in Solo12's two-leg stances (pace carries 18 N
+            of its 24.5 N weight and falls at 0.8 s); at 0.2 pace completes.
     """
 
     dt: float = 0.001
@@ -215,6 +220,7 @@ class ControllerSettings:
     landing_contact_tolerance: float = 0.003
     landing_reach: float = 0.05
     settle_max_sec: float = 1.0
+    plan_swing_weight: float = 0.2
 
     def __post_init__(self) -> None:
         if not self.dt > 0.0:
@@ -225,6 +231,7 @@ class ControllerSettings:
         for name in (
             "touchdown_blend_sec", "com_kp", "lmom_kd", "amom_kd", "fallback_damping",
             "landing_penetration", "landing_contact_tolerance", "landing_reach", "settle_max_sec",
+            "plan_swing_weight",
         ):  # fmt: skip
             if getattr(self, name) < 0.0:
                 raise KdError(f"ControllerSettings.{name}={getattr(self, name)} must be >= 0")
@@ -638,8 +645,10 @@ class Controller:
                 self.last_message = f"plan finished at t={t:.3f}; balancing"
         if self.mode == "execute" and self.plan is not None and plan_time >= self.plan.times[0]:
             contacts, swing, h_des, h_meas, errors = self._execute_references(plan_time, measured)
+            self.hid.swing.weight = self.settings.plan_swing_weight
         else:
             contacts, swing, h_des, h_meas, errors = self._balance_references(measured)
+            self.hid.swing.weight = self.settings.hid.weight_swing
         solution = self.hid.solve(self.state, contacts, swing)
         return self._finish(t, plan_time, solution, h_des, h_meas, errors, v)
 

@@ -97,6 +97,13 @@ class HidSettings:
     are divided by the robot mass), so they compare across robots.
     ``active_set_shortcut``: try the fast-path QP as a KKT system first (module docstring);
     False always runs proxsuite.
+
+    Rank-2 weights (``scripts/bench/execution.py``, every shipped motion executed by the
+    controller in the library MuJoCo simulator): with ``weight_base_orientation`` = 0.3 and
+    ``weight_momentum_angular`` = 0.5 the base-orientation accelerations win over the
+    vertical momentum rate in Solo12's two-leg stances; 0.1 / 0.1 (with the controller's
+    ``plan_swing_weight``) keep pace standing. ``weight_swing`` stays 1: the controller
+    lowers it while a plan executes, and balance needs it to land airborne feet.
     """
 
     friction_facets: int = 4
@@ -105,8 +112,8 @@ class HidSettings:
     stance_velocity_gain: float = 10.0
     weight_force: float = 1e-2
     weight_momentum_linear: float = 1.0
-    weight_momentum_angular: float = 0.5
-    weight_base_orientation: float = 0.3
+    weight_momentum_angular: float = 0.1
+    weight_base_orientation: float = 0.1
     weight_posture: float = 0.05
     weight_swing: float = 1.0
     base_kp: float = 100.0
