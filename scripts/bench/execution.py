@@ -3,7 +3,8 @@
 
     python scripts/bench/execution.py --json PATH [--robot R] [--motion M]
         [--balance-sec 0.5] [--tail-sec 1.0] [--stop-after-fall-sec 0.5]
-    python scripts/bench/execution.py --json PATH --merge A.json B.json ...
+    python scripts/bench/execution.py --json PATH --merge A.json B.json ...   (later files win;
+        each case keeps its source file and the settings overrides it ran with)
 
 The library pipeline without ROS, per motion of ``kd_planner.motion_file.list_motions()``:
 ``plan_motion`` -> ``compute_gains`` -> ``Controller`` against ``Simulator(robot,
@@ -350,7 +351,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.merge:
         merged: dict[tuple[str, str], dict[str, Any]] = {}
         for path in args.merge:
-            for case in json.loads(path.read_text())["cases"]:
+            source = json.loads(path.read_text())
+            for case in source["cases"]:
+                case.setdefault("source", str(path))
+                for key in ("hid_overrides", "controller_overrides"):
+                    case.setdefault(key, source.get("meta", {}).get(key, {}))
                 merged[(case["robot"], case["motion"])] = case
         write(
             args.json,
