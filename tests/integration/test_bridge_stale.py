@@ -45,7 +45,7 @@ def test_publisher_stops_then_damping_within_the_timeout() -> None:
     hold = NodeSpec(
         name="posture_hold",
         module="kd_mujoco_bridge.hold_node",
-        parameters={"robot": "solo12", "stop_after_sec": 4.0},
+        parameters={"robot": "solo12", "stop_after_sec": 8.0},  # margin for the client to match first
         wait_topics=["/joint_torque_cmd"],
     )
     with Graph([bridge, hold], timeout_sec=90.0) as graph, Client(graph.domain_id, "stale_test") as client:

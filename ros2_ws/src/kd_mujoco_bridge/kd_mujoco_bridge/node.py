@@ -31,9 +31,10 @@ Stepping (one loop in the main thread; commands are taken between steps by
 * ``lockstep``: publish the state of t, spin until a valid command stamped t
   arrives or ``lockstep_wait_sec`` of wall time passed, step once with the
   torque chosen by the safety policy (``kd_mujoco_bridge.safety``). While no
-  node publishes ``/joint_torque_cmd`` at all, the bridge does not wait and
-  paces itself to the wall clock (damping torques), so the graph never
-  deadlocks and an idle bridge does not burn a core.
+  node publishes ``/joint_torque_cmd`` at all, sim time holds: the state of t
+  is published again every 10 ms of wall time and nothing is stepped until a
+  command answers it (so the robot does not sag under damping alone while the
+  controller starts, whatever the machine load; an idle bridge sleeps).
 * ``realtime``: steps paced by the wall clock (1 / timestep Hz), each with the
   newest valid command under the same staleness rule.
 
@@ -112,6 +113,7 @@ def _period_ns(rate_hz: float) -> int:
 
 
 _PUBLISHER_CHECK_SEC = 0.1
+_IDLE_REPUBLISH_SEC = 0.01  # lockstep without a controller: the held state is published again this often
 _SERVICE_PERIOD_SEC = 0.05  # spinning the executor costs ~1 ms of CPU: at most 20 times per second
 
 
@@ -463,7 +465,11 @@ class MujocoBridge(Node):
         msg.non_finite_commands = c.non_finite_commands
         msg.clamped_commands = c.clamped_commands
         if not self.gate.received_any:
-            msg.message = "no valid command received since the last reset: joint damping applied"
+            msg.message = "no valid command received since the last reset: " + (
+                "sim time holds until a controller answers"
+                if self.mode == "lockstep"
+                else "joint damping applied"
+            )
         else:
             msg.message = self.last_message
         self.status_pub.publish(msg)
@@ -524,7 +530,21 @@ class MujocoBridge(Node):
                 next_status = now + self.status_period_sec
             if timer is not None:
                 timer.mark("other")
-            if self.mode == "realtime" or not has_controller:
+            if self.mode == "lockstep" and not has_controller:
+                # no controller yet: sim time holds (no damping-only collapse before the controller
+                # connects); the state goes out again every _IDLE_REPUBLISH_SEC, and the first
+                # answer to it is stepped at once
+                deadline = time.monotonic() + _IDLE_REPUBLISH_SEC
+                while context.ok() and not self.state_changed and self.gate.latest_stamp_ns != self.time_ns:
+                    remaining = deadline - time.monotonic()
+                    if remaining <= 0.0:
+                        break
+                    ready = poller.wait(remaining)
+                    if ready:
+                        poller.dispatch(ready)
+                if self.gate.latest_stamp_ns != self.time_ns:
+                    continue  # unanswered (or reset): publish again, do not step
+            elif self.mode == "realtime" or not has_controller:
                 target = pace_origin_wall + (self.time_ns + self.dt_ns - pace_origin_ns) * 1e-9
                 while context.ok():
                     remaining = target - time.monotonic()
