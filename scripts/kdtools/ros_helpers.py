@@ -12,6 +12,11 @@ from rclpy.node import Node
 
 from kd_core.qos import reliable_qos
 
+# wait_for_service only sees the server's request reader; until the server has also matched this
+# client's response reader, DDS drops the reply (seen once: a plan the planner logged as sent never
+# arrived). A new client therefore lets discovery run this long before its first request.
+RESPONSE_MATCH_GRACE_SEC = 0.5
+
 
 class Client:
     """An rclpy context + node on a given domain, with blocking helpers.
@@ -26,8 +31,12 @@ class Client:
         self.node = Node(name, context=self.context)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._service_clients: dict[tuple[str, Any], Any] = {}
 
     def close(self) -> None:
+        for client in self._service_clients.values():
+            self.node.destroy_client(client)
+        self._service_clients.clear()
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
@@ -52,18 +61,26 @@ class Client:
         return predicate()
 
     def call(self, name: str, srv_type: Any, request: Any, timeout_sec: float = 30.0) -> Any:
-        """Call a service and return its response; TimeoutError when unavailable or too slow."""
-        client = self.node.create_client(srv_type, name)
-        try:
+        """Call a service and return its response; TimeoutError when unavailable or too slow.
+
+        Service clients are kept per (name, type) and reused, so that later calls go to a server
+        whose discovery of this client is complete.
+        """
+        key = (name, srv_type)
+        client = self._service_clients.get(key)
+        if client is None or not client.service_is_ready():
+            if client is None:
+                client = self.node.create_client(srv_type, name)
+                self._service_clients[key] = client
             if not client.wait_for_service(timeout_sec=min(timeout_sec, 15.0)):
                 raise TimeoutError(f"service {name} is not available")
-            future = client.call_async(request)
-            self.executor.spin_until_future_complete(future, timeout_sec=timeout_sec)
-            if not future.done():
-                raise TimeoutError(f"service {name} did not answer within {timeout_sec} s")
-            return future.result()
-        finally:
-            self.node.destroy_client(client)
+            self.spin_for(RESPONSE_MATCH_GRACE_SEC)
+        future = client.call_async(request)
+        self.executor.spin_until_future_complete(future, timeout_sec=timeout_sec)
+        if not future.done():
+            client.remove_pending_request(future)
+            raise TimeoutError(f"service {name} did not answer within {timeout_sec} s")
+        return future.result()
 
     def subscribe(self, topic: str, msg_type: Any, callback: Callable[[Any], None], *,
                   depth: int = 10, transient_local: bool = False) -> Any:  # fmt: skip
