@@ -10,7 +10,7 @@ scripts/setup.sh
 . scripts/env.sh
 mkdir -p out/bench
 names=("$@")
-[ ${#names[@]} -eq 0 ] && names=(bridge dynamics kinodynamic contacts gains hid)
+[ ${#names[@]} -eq 0 ] && names=(bridge dynamics kinodynamic contacts gains hid closed_loop execution)
 status=0
 for name in "${names[@]}"; do
   echo "[bench] $name"
