@@ -66,7 +66,7 @@ def cpu_sample(pid: int) -> dict[str, float]:
 
 def timing_lines(log: Path) -> list[tuple[int, dict[str, float]]]:
     """The ``timing`` lines of a node log: (ticks, {phase: us per tick})."""
-    out = []
+    out: list[tuple[int, dict[str, float]]] = []
     if not log.exists():
         return out
     for line in log.read_text(errors="replace").splitlines():
