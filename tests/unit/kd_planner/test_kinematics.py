@@ -110,6 +110,22 @@ def test_squat_tracks_com_and_momentum_without_slip(robot_name: str) -> None:
     assert np.ptp(result.com[:, 2]) >= 0.02
 
 
+def test_warm_start_outside_the_speed_limits_ends_within_them() -> None:
+    """q_init (e.g. the last kino-dynamic pass) whose joints jump faster than v_max between two knots:
+    the result still respects |v| <= v_max (the start is moved inside the limits first)."""
+    robot, q0, centroidal, plan = _squat("solo12", n=31)
+    first = solve_kinematics(robot, centroidal, plan, q0)
+    q_init = first.q.copy()
+    dt = float(centroidal.times[1] - centroidal.times[0])
+    q_init[15:, 7] += 3.0 * robot.v_max[0] * dt  # a step of 3 v_max dt in one joint at knot 15
+    q_init[15:, 7] = np.clip(q_init[15:, 7], robot.q_lower[0], robot.q_upper[0])
+    assert np.max(np.abs(q_init[15, 7] - q_init[14, 7])) > robot.v_max[0] * dt  # it really starts outside
+    result = solve_kinematics(robot, centroidal, plan, q0, q_init=q_init)
+    assert result.report.velocity_limit_violation_max <= 1e-9
+    assert np.all(np.abs(result.v[:, 6:]) <= robot.v_max + 1e-6)
+    _check_common(robot, result, centroidal)
+
+
 def test_horizon_does_not_increase_cost_of_per_knot_ik() -> None:
     robot, q0, centroidal, plan = _squat("solo12", n=31)
     result = solve_kinematics(robot, centroidal, plan, q0)

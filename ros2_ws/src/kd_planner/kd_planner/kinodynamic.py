@@ -7,7 +7,8 @@ r"""The kino-dynamic alternation of thesis Fig. 3 (Sec. 1.6.3): dynamics <-> kin
        tolerance or after ``iterations`` passes;
     4. otherwise dynamics again with the consensus cost phi_consensus of (4a)
        toward h^kin (``ConsensusTarget``), warm-started from the last dynamic
-       solution, and back to 2 (warm-started from the last whole-body solution).
+       solution, and back to 2 (problem (17) warm-started from the last whole-body
+       trajectory q).
 
 The plan returned carries the dynamic centroidal trajectory and wrenches (what
 the controller tracks) together with the whole-body trajectory of the last
@@ -195,6 +196,7 @@ def plan_motion(
             spec.q0,
             kin_settings,
             v0=spec.v0,
+            q_init=kin.q if kin is not None else None,  # (17) starts from the last whole-body pass
             check_reach=False,
         )
         kinematics_sec += time.perf_counter() - t0

@@ -179,8 +179,12 @@ def solve_iterative_ik(
             q[t] = q_init[t]
         else:
             q[t] = pin.integrate(model, q[t - 1], v_prev * problem.dts[t - 1])
-        q[t] = project_to_limits(problem, q[t])
         vlim = problem.velocity_limit(t) if s.enforce_velocity_limits else None
+        if vlim is not None:
+            # Start within the joint-speed limits of this knot: the bounds below only keep a start
+            # outside them feasible (step 0 allowed), they would not bring it back inside.
+            q[t, 7:] = q[t - 1, 7:] + np.clip(q[t, 7:] - q[t - 1, 7:], -vlim, vlim)
+        q[t] = project_to_limits(problem, q[t])
         previous_cost = np.inf
         for k in range(s.ik_max_iterations):
             r, J, cost = linearize_knot(problem, q, t)
