@@ -340,26 +340,11 @@ def solve_sparse_qp(
     for (18)) solves them in about 20 iterations. The dense per-knot QPs of (17)
     use proxsuite.
     """
-    n = H.shape[0]
     g = np.asarray(g, dtype=float)
     x_active = _box_active_set(H, g, C, lower, upper)
     if x_active is not None:
         return x_active, True
-    P = sp.triu(H, format="csc")
-    A = sp.vstack([C, -C]).tocsc()
-    b = np.concatenate([upper, -lower])
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    settings.max_iter = 100
-    solver = clarabel.DefaultSolver(
-        P, np.asarray(g, dtype=float), A, b, [clarabel.NonnegativeConeT(A.shape[0])], settings
-    )
-    solution = solver.solve()
-    ok = str(solution.status) in ("Solved", "AlmostSolved")
-    x = np.array(solution.x) if len(solution.x) == n else np.zeros(n)
-    if not np.all(np.isfinite(x)):
-        return np.zeros(n), False
-    return x, ok
+    return _clarabel_qp(H, g, C, lower, upper)
 
 
 def _band_storage(diag: np.ndarray, sub1: np.ndarray, sub2: np.ndarray) -> np.ndarray:
@@ -617,6 +602,7 @@ def solve_banded_box_qp(
 def _clarabel_qp(
     H: sp.csc_matrix, g: np.ndarray, C: sp.csc_matrix, lower: np.ndarray, upper: np.ndarray
 ) -> tuple[np.ndarray, bool]:
+    """Clarabel's interior point on min 1/2 x^T H x + g^T x s.t. lower <= C x <= upper; (x, solved)."""
     n = H.shape[0]
     P = sp.triu(H, format="csc")
     A = sp.vstack([C, -C]).tocsc()
