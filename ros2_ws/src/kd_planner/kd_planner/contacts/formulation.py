@@ -366,6 +366,15 @@ def _compatible(
     return _boxes_compatible(a, b, relation)
 
 
+def _step_box(lim: EffectorLimits, use_soc: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding box (lo, hi) of the step p_n - p_prev: the linear step limits, or with the SOC
+    reachability the square around the yaw-sector circles (z from the linear limits)."""
+    if use_soc and lim.circles:
+        radius = min(float(np.linalg.norm(cc)) + d for cc, d in lim.circles)
+        return np.array([-radius, -radius, lim.step_min[2]]), np.array([radius, radius, lim.step_max[2]])
+    return lim.step_min, lim.step_max
+
+
 def _pair_relations(
     contacts: tuple,
     free: list[int],
@@ -392,13 +401,7 @@ def _pair_relations(
             continue
         p = previous[n]
         if p is not None and not is_hand[p]:
-            lim = limits[n]
-            if use_soc and lim.circles:
-                radius = min(float(np.linalg.norm(cc)) + d for cc, d in lim.circles)
-                step_lo = np.array([-radius, -radius, lim.step_min[2]])
-                step_hi = np.array([radius, radius, lim.step_max[2]])
-            else:
-                step_lo, step_hi = lim.step_min, lim.step_max
+            step_lo, step_hi = _step_box(limits[n], use_soc)
             out.append((n, p, ("box", np.vstack([step_lo, step_hi]), 0.0)))
         for m in range(len(contacts)):
             if m == n or is_hand[m] or (not contacts[m].fixed and m < n):
@@ -578,13 +581,7 @@ def build_contact_problem(
         lo, hi = ws_lo.copy(), ws_hi.copy()
         if p is not None and not is_hand[n]:
             plo, phi = reach_box(p)
-            lim = limits[n]
-            if use_soc and lim.circles:
-                radius = min(float(np.linalg.norm(cc)) + d for cc, d in lim.circles)
-                step_lo = np.array([-radius, -radius, lim.step_min[2]])
-                step_hi = np.array([radius, radius, lim.step_max[2]])
-            else:
-                step_lo, step_hi = lim.step_min, lim.step_max
+            step_lo, step_hi = _step_box(limits[n], use_soc)
             lo, hi = np.maximum(lo, plo + step_lo), np.minimum(hi, phi + step_hi)
         boxes[n] = (lo, hi)
         return boxes[n]
