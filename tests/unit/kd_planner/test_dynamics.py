@@ -305,12 +305,17 @@ def test_external_force_is_balanced() -> None:
     assert dynamics_residual(traj).value > spec.dynamics.tolerance  # the force is really in (4b)
 
 
+def _standing_torque_rows(robot, spec, effectors, scale: float = 1.0):
+    """Torque-limit rows linearized around the initial posture held still at every knot."""
+    q = np.tile(spec.q0, (spec.knots + 1, 1))
+    v = np.zeros((spec.knots + 1, robot.nv))
+    return build_torque_limit_rows(robot, q, v, v, effectors, scale=scale)
+
+
 def test_torque_limit_rows_match_inverse_dynamics() -> None:
     robot = load_robot("solo12")
     spec = spec_from(JUMP)
-    q = np.tile(spec.q0, (spec.knots + 1, 1))
-    v = np.zeros((spec.knots + 1, robot.nv))
-    rows = build_torque_limit_rows(robot, q, v, v, FEET)
+    rows = _standing_torque_rows(robot, spec, FEET)
     rng = np.random.default_rng(0)
     forces = rng.normal(size=(spec.knots + 1, 4, 3))
     moments = np.zeros_like(forces)
@@ -336,12 +341,10 @@ def test_torque_limit_rows_match_inverse_dynamics() -> None:
 def test_torque_limits_hold_in_the_plan() -> None:
     robot = load_robot("solo12")
     spec = spec_from(JUMP)
-    q = np.tile(spec.q0, (spec.knots + 1, 1))
-    v = np.zeros((spec.knots + 1, robot.nv))
-    rows = build_torque_limit_rows(robot, q, v, v, FEET, scale=0.5)
+    rows = _standing_torque_rows(robot, spec, FEET, scale=0.5)
     result = solve_dynamics(spec, robot, torque_limits=rows)
     traj = result.trajectory
-    moments = np.cross(traj.cops - traj.effector_positions, traj.forces) + traj.torques
+    moments = traj.frame_moments()
     tau = rows.joint_torques(traj.forces, moments)
     assert np.all(np.abs(tau[1:]) <= rows.tau_max + 1e-4)
     assert result.report.converged
@@ -351,9 +354,7 @@ def test_torque_rows_no_contact_enters_do_not_make_the_problem_infeasible() -> N
     """In flight no wrench acts on the joints: an over-limit [M qdd + N]^a there is the kinematics'."""
     robot = load_robot("solo12")
     spec = spec_from(JUMP)
-    q = np.tile(spec.q0, (spec.knots + 1, 1))
-    v = np.zeros((spec.knots + 1, robot.nv))
-    rows = build_torque_limit_rows(robot, q, v, v, FEET, scale=0.5)
+    rows = _standing_torque_rows(robot, spec, FEET, scale=0.5)
     flight = [
         k
         for k in range(1, spec.knots + 1)
@@ -366,7 +367,7 @@ def test_torque_rows_no_contact_enters_do_not_make_the_problem_infeasible() -> N
     result = solve_dynamics(spec, robot, torque_limits=dataclasses.replace(rows, bias=bias))
     assert result.report.converged
     traj = result.trajectory
-    moments = np.cross(traj.cops - traj.effector_positions, traj.forces) + traj.torques
+    moments = traj.frame_moments()
     tau = dataclasses.replace(rows, bias=bias).joint_torques(traj.forces, moments)
     stance = [k for k in range(1, spec.knots + 1) if k not in flight and np.any(traj.contact_active[k])]
     assert np.all(np.abs(tau[stance]) <= rows.tau_max + 1e-4)  # the rows forces enter still hold
@@ -493,19 +494,17 @@ def test_torque_limits_with_flat_feet_hold_after_convergence() -> None:
     """Flat contacts: the z x f term of the moment is linearized; at convergence the limits hold."""
     robot = load_robot("talos")
     spec = spec_from(WALK)
-    q = np.tile(spec.q0, (spec.knots + 1, 1))
-    v = np.zeros((spec.knots + 1, robot.nv))
     effectors = ("left_sole", "right_sole")
-    free = build_torque_limit_rows(robot, q, v, v, effectors)
+    free = _standing_torque_rows(robot, spec, effectors)
     reference = solve_dynamics(spec, robot).trajectory
-    moments = np.cross(reference.cops - reference.effector_positions, reference.forces) + reference.torques
+    moments = reference.frame_moments()
     peak = np.abs(free.joint_torques(reference.forces, moments)[1:]).max(axis=0)
     scale = float(np.min(0.9 * peak.max() / robot.tau_max[free.joints]))
-    rows = build_torque_limit_rows(robot, q, v, v, effectors, scale=min(1.0, scale))
+    rows = _standing_torque_rows(robot, spec, effectors, scale=min(1.0, scale))
     assert np.any(peak > rows.tau_max)  # the unconstrained plan violates the limits
     result = solve_dynamics(spec, robot, torque_limits=rows)
     assert result.report.converged
     traj = result.trajectory
-    moments = np.cross(traj.cops - traj.effector_positions, traj.forces) + traj.torques
+    moments = traj.frame_moments()
     tau = rows.joint_torques(traj.forces, moments)[1:]
     assert np.all(np.abs(tau) <= rows.tau_max + 1e-3 * rows.tau_max.max())

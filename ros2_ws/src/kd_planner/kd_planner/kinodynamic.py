@@ -248,9 +248,7 @@ def plan_motion(
 def _torque_excess(rows: Any, traj: Any, robot: RobotModel) -> float:
     """max_t,j (|tau_j,t| - tau_max,j)_+ [N m] of the plan's wrenches on the whole-body motion (full limits)."""
     forces = np.asarray(traj.forces, dtype=float)
-    moments = np.cross(np.asarray(traj.cops) - np.asarray(traj.effector_positions), forces) + np.asarray(
-        traj.torques
-    )
+    moments = traj.frame_moments()
     idx = [list(traj.effectors).index(e) for e in rows.effectors]
     tau = rows.joint_torques(forces[:, idx], moments[:, idx])
     limit = robot.tau_max[rows.joints]

@@ -61,6 +61,11 @@ class CentroidalTrajectory:
         """(N-1,) optimized timesteps Delta_t [s]."""
         return np.diff(self.times)
 
+    def frame_moments(self) -> np.ndarray:
+        """(N, E, 3) moments about the contact frame origins p_e: (c_e - p_e) x f_e + tau_e [N m]
+        (with ``forces``, the wrenches the joint-torque rows of ``torque_limits`` take)."""
+        return np.cross(self.cops - self.effector_positions, self.forces) + self.torques
+
     def retime(self, t_nominal: float | np.ndarray) -> np.ndarray:
         """Optimized time of nominal time(s) ``t_nominal`` [s] (piecewise linear between knots).
 
