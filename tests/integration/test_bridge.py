@@ -20,6 +20,9 @@ from geometry_msgs.msg import Point, Vector3
 from kdtools.launcher import Graph, NodeSpec
 from kdtools.ros_helpers import Client
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
 from rclpy.qos import QoSProfile, QoSReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -307,21 +310,20 @@ def test_joint_states_are_in_pinocchio_order_and_finite(solo: Any) -> None:
         assert np.all(np.isfinite(msg.position)) and np.all(np.isfinite(msg.effort))
 
 
-def test_parameters_are_validated(solo: Any) -> None:
-    from rcl_interfaces.msg import Parameter as ParameterMsg
-    from rcl_interfaces.msg import ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
+def _set_double(client: Client, name: str, value: float) -> Any:
+    """Set one double parameter of the bridge; the SetParameters result (successful, reason)."""
+    parameter = ParameterMsg(
+        name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    )
+    request = SetParameters.Request(parameters=[parameter])
+    return client.call("/mujoco_bridge/set_parameters", SetParameters, request, timeout_sec=10.0).results[0]
 
+
+def test_parameters_are_validated(solo: Any) -> None:
     graph, client, samples = solo
 
     def set_double(name: str, value: float) -> Any:
-        parameter = ParameterMsg(
-            name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-        )
-        request = SetParameters.Request(parameters=[parameter])
-        return client.call("/mujoco_bridge/set_parameters", SetParameters, request, timeout_sec=10.0).results[
-            0
-        ]
+        return _set_double(client, name, value)
 
     result = set_double("command_timeout_sec", -1.0)
     assert not result.successful and "command_timeout_sec" in result.reason
@@ -486,18 +488,10 @@ def test_clock_is_decimated_while_the_state_goes_out_every_step(solo: Any) -> No
 
 
 def test_publication_rates_are_validated(solo: Any) -> None:
-    from rcl_interfaces.msg import Parameter as ParameterMsg
-    from rcl_interfaces.msg import ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
-
     graph, client, samples = solo
 
     def set_double(name: str, value: float) -> Any:
-        parameter = ParameterMsg(
-            name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-        )
-        request = SetParameters.Request(parameters=[parameter])
-        return client.call("/mujoco_bridge/set_parameters", SetParameters, request, 10.0).results[0]
+        return _set_double(client, name, value)
 
     for name in ("clock_rate_hz", "contacts_rate_hz"):
         result = set_double(name, -1.0)
