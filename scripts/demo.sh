@@ -8,4 +8,7 @@ cd "$ROOT"
 scripts/setup.sh
 # shellcheck disable=SC1091
 . scripts/env.sh
+# Shared-memory files that killed ROS processes left in /dev/shm (Fast DDS "zombies"): a new
+# participant that reuses such a port first waits out a health check and can miss messages.
+fastdds shm clean >/dev/null 2>&1 || true
 exec python -c 'import sys; from kdtools.cli import main; sys.exit(main(["demo", *sys.argv[1:]]))' "$@"

@@ -8,6 +8,9 @@ cd "$ROOT"
 scripts/setup.sh
 # shellcheck disable=SC1091
 . scripts/env.sh
+# Shared-memory files that killed ROS processes left in /dev/shm (Fast DDS "zombies"): a new
+# participant that reuses such a port first waits out a health check and can miss messages.
+fastdds shm clean >/dev/null 2>&1 || true
 PY_DIRS=(ros2_ws/src/kd_core/kd_core ros2_ws/src/kd_planner/kd_planner ros2_ws/src/kd_feedback/kd_feedback
          ros2_ws/src/kd_mujoco_bridge/kd_mujoco_bridge scripts/kdtools scripts/launch.py scripts/bench)
 echo "[test] ruff check"

@@ -125,7 +125,11 @@ def test_standing_five_seconds_in_lockstep(robot_name: str) -> None:
         wait_sim_time(client, samples, t0 + 5.0, timeout_sec=240.0)
         assert graph.alive()
         window = [m for m in samples.base if t0 <= stamp_sec(m) <= t0 + 5.0]
-        assert len(window) > 100
+        stamps = [stamp_sec(m) for m in samples.base]
+        assert len(window) > 100, (
+            f"{len(window)} /base_state samples in [{t0:.3f}, {t0 + 5.0:.3f}] s of sim time; "
+            f"{len(stamps)} received in all, stamps {min(stamps, default=-1):.3f}..{max(stamps, default=-1):.3f}"
+        )
         heights = np.array([m.pose.pose.position.z for m in window])
         assert np.max(np.abs(heights - q0[2])) < 0.01, (
             f"base height range {heights.min():.4f}..{heights.max():.4f}"
@@ -240,8 +244,17 @@ def test_apply_wrench_velocity_change_is_impulse_over_mass(solo: Any) -> None:
     """In the air (no contact, horizontal push): the base velocity change is F T / m within 10 %."""
     graph, client, samples = solo
     robot = load_robot("solo12")
+    # the bad requests first: they also make the service client, whose discovery grace
+    # would otherwise pass in free fall before the push
+    bad = ApplyWrench.Request(body="no_such_link", duration_sec=0.1)
+    response = client.call("/mujoco_bridge/apply_wrench", ApplyWrench, bad, timeout_sec=10.0)
+    assert not response.success and "base_link" in response.message
+    response = client.call(
+        "/mujoco_bridge/apply_wrench", ApplyWrench, ApplyWrench.Request(duration_sec=0.0), 10.0
+    )
+    assert not response.success and "duration_sec" in response.message
     q = robot.standing_configuration()
-    q[2] += 3.0
+    q[2] += 20.0  # 2 s of free fall before the feet reach the floor
     assert reset(client, q=q.tolist()).success
     client.spin_for(0.2)
     t_start = samples.sim_time()
@@ -274,16 +287,11 @@ def test_apply_wrench_velocity_change_is_impulse_over_mass(solo: Any) -> None:
         t = msg.twist.twist.linear
         return rotation @ np.array([t.x, t.y, t.z])
 
+    standing_height = robot.standing_configuration()[2]
+    assert last.pose.pose.position.z > standing_height + 1.0, "the robot was no longer in the air"
     change = world_velocity(last) - world_velocity(first)
     expected = force * duration / robot.mass
     np.testing.assert_allclose(change[:2], expected[:2], rtol=0.10)
-    bad = ApplyWrench.Request(body="no_such_link", duration_sec=0.1)
-    response = client.call("/mujoco_bridge/apply_wrench", ApplyWrench, bad, timeout_sec=10.0)
-    assert not response.success and "base_link" in response.message
-    response = client.call(
-        "/mujoco_bridge/apply_wrench", ApplyWrench, ApplyWrench.Request(duration_sec=0.0), 10.0
-    )
-    assert not response.success and "duration_sec" in response.message
     assert reset(client).success
 
 
@@ -427,9 +435,13 @@ def test_realtime_mode_is_paced_by_the_wall_clock() -> None:
         # state stays physical here, the standing accuracy is the lockstep test's business
         heights = [m.pose.pose.position.z for m in samples.base if stamp_sec(m) >= first.sim_time_sec]
         assert heights and all(math.isfinite(z) for z in heights)
-        # a delayed PD hold may sag (seen: to 0.50 of the standing height under CI load); a collapse with
-        # damping only ends near 0.12 of it, so 0.25 still tells "held up" from "fell"
-        assert 0.25 * robot.standing_configuration()[2] < min(heights) and max(heights) < 1.0
+        assert max(heights) < 1.0
+        # a hold answering within command_timeout_sec (20 ms) keeps the robot up: a delayed PD may sag
+        # (seen: to 0.50 of the standing height under CI load), a collapse with damping only ends near
+        # 0.12 of it. On an overloaded machine answers come later than that, the safety policy applies
+        # damping (counted as late_commands) and the robot may fall: that is the specified behaviour.
+        if last.late_commands == first.late_commands:
+            assert 0.25 * robot.standing_configuration()[2] < min(heights)
 
 
 def test_base_state_carries_pinocchio_conventions(solo: Any) -> None:
