@@ -380,3 +380,52 @@ def test_packed_plan_sampling_equals_motion_plan_sample(name):
                 flat = [robot.effector(e).contact == "flat" for e in plan.effectors]
                 a, b = a[flat], b[flat]
             np.testing.assert_allclose(a, b, atol=1e-12, err_msg=f"{field} at t={t}")
+
+
+def _backward_euler_plan(robot, plan):
+    """``plan`` with a, lmom (and the CoM) rebuilt by the planner's backward Euler:
+    a_{k+1} = (v_{k+1} − v_k)/Δ_k, l_{k+1} = l_k + Δ_k (m g + Σ f_{k+1})."""
+    import dataclasses
+
+    dts = np.diff(plan.times)
+    a = plan.a.copy()
+    a[1:] = np.diff(plan.v, axis=0) / dts[:, None]
+    total = robot.mass * np.array([0.0, 0.0, -9.81]) + (plan.forces * plan.contact_active[..., None]).sum(1)
+    lmom = plan.lmom.copy()
+    lmom[1:] = plan.lmom[0] + np.cumsum(total[1:] * dts[:, None], axis=0)
+    return dataclasses.replace(plan, a=a, lmom=lmom)
+
+
+def test_feedforward_hold_is_the_derivative_of_the_interpolated_plan():
+    """With ``hold`` the sampled q̈ and the momentum rate of the sampled wrenches are the time
+    derivatives of the linearly interpolated v and l of a backward-Euler plan inside every
+    interval (the linear blend of two knots is not: it lags by half a knot), the knot values at
+    the knots, and the same as without ``hold`` for every interpolated (non-control) field."""
+    from kd_feedback.controller import _plan_momentum_rate, _PlanData
+
+    robot = load_robot("solo12")
+    plan = _backward_euler_plan(robot, trot_plan(robot, knots=21))
+    data = _PlanData(plan, robot, 0.7)
+    rng = np.random.default_rng(3)
+    h = 1e-6
+    worst_hold = worst_blend = 0.0
+    for i in range(plan.num_knots - 1):
+        t0, t1 = plan.times[i], plan.times[i + 1]
+        for t in rng.uniform(t0 + 2 * h, t1 - 2 * h, 3):
+            held = data.sample_all(float(t), hold=True)[0]
+            blend = data.sample(float(t))
+            dv = (data.sample(t + h).v - data.sample(t - h).v) / (2 * h)
+            dl = (data.sample(t + h).lmom - data.sample(t - h).lmom) / (2 * h)
+            np.testing.assert_allclose(held.a, dv, atol=1e-5)
+            if np.array_equal(held.contact_active, plan.contact_active[i + 1]):  # phase ends on a knot
+                np.testing.assert_allclose(_plan_momentum_rate(held, robot.mass)[:3], dl, atol=1e-5)
+            np.testing.assert_allclose(held.forces, plan.forces[i + 1], atol=1e-12)
+            for field in ("q", "v", "com", "lmom", "amom", "effector_positions"):
+                np.testing.assert_allclose(getattr(held, field), getattr(blend, field), atol=1e-12)
+            worst_hold = max(worst_hold, float(np.abs(held.a - dv).max()))
+            worst_blend = max(worst_blend, float(np.abs(blend.a - dv).max()))
+    assert worst_blend > 100.0 * max(worst_hold, 1e-9)  # the plan does accelerate: the test can fail
+    for k in (0, 5, plan.num_knots - 1):
+        np.testing.assert_allclose(
+            data.sample_all(float(plan.times[k]), hold=True)[0].a, plan.a[k], atol=1e-12
+        )

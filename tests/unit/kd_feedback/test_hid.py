@@ -380,3 +380,25 @@ def test_active_set_shortcut_equals_proxsuite_solution(name):
             if a.shortcut and problem.active.size:
                 used_with_active_rows += 1
     assert used_with_active_rows >= 10, "test premise: the shortcut ran with active inequality rows"
+
+
+def test_momentum_weights_per_robot_table():
+    """None momentum weights take the robot's row of ROBOT_MOMENTUM_WEIGHTS (unknown robot: the
+    default row), explicit ones are kept, the task gets them, and negative ones are refused."""
+    from kd_feedback.hid.cascade import ROBOT_MOMENTUM_WEIGHTS
+
+    for name in ("solo12", "talos"):
+        robot = load_robot(name)
+        expected = ROBOT_MOMENTUM_WEIGHTS.get(name, ROBOT_MOMENTUM_WEIGHTS["default"])
+        hid = HierarchicalInverseDynamics(robot)
+        assert (hid.settings.weight_momentum_linear, hid.settings.weight_momentum_angular) == expected
+        np.testing.assert_array_equal(hid.momentum.row_weights, [expected[0]] * 3 + [expected[1]] * 3)
+        explicit = HierarchicalInverseDynamics(robot, HidSettings(weight_momentum_angular=0.25))
+        np.testing.assert_array_equal(explicit.momentum.row_weights, [expected[0]] * 3 + [0.25] * 3)
+    assert (
+        HidSettings().for_robot("no_such_robot").weight_momentum_linear
+        == ROBOT_MOMENTUM_WEIGHTS["default"][0]
+    )
+    assert ROBOT_MOMENTUM_WEIGHTS["solo12"] != ROBOT_MOMENTUM_WEIGHTS["default"]
+    with pytest.raises(KdError, match="weight_momentum_linear"):
+        HidSettings(weight_momentum_linear=-1.0)

@@ -197,6 +197,12 @@ class ControllerSettings:
             with ``scripts/bench/execution.py``: at 1.0 the swing legs' accelerations win
             over the vertical momentum rate in Solo12's two-leg stances (pace carries 18 N
             of its 24.5 N weight and falls at 0.8 s); at 0.2 pace completes.
+        feedforward_hold: the feedforward controls (wrenches, hence the plan momentum rate, and
+            q̈) are held from the knot that ends the interval, as the planner's backward-Euler
+            dynamics and kinematics define them (``_PlanData.sample_all``), instead of a linear
+            blend of the two knots (half a knot late). ``scripts/bench/execution.py``: Solo12
+            pace (with the Solo12 momentum weights of ``hid.ROBOT_MOMENTUM_WEIGHTS``) falls at
+            2.33 s with the blend and completes held; Talos walk and stairs_up complete held.
     """
 
     dt: float = 0.001
@@ -221,6 +227,7 @@ class ControllerSettings:
     landing_reach: float = 0.05
     settle_max_sec: float = 1.0
     plan_swing_weight: float = 0.2
+    feedforward_hold: bool = True
 
     def __post_init__(self) -> None:
         if not self.dt > 0.0:
@@ -424,6 +431,9 @@ class _PlanData:
             width = values.reshape(n, -1).shape[1]
             self._layout.append((name, slice(start, start + width), shape))
             start += width
+        # Feedforward columns held from the knot that ends the interval (see ``sample_all``).
+        held = [cols for name, cols, _ in self._layout if name in ("forces", "torques", "cops", "a")]
+        self._held = np.concatenate([np.arange(c.start, c.stop) for c in held])
 
     def bracket(self, t: float) -> tuple[int, float]:
         """Knot index i and fraction s in [0, 1] of t in [times[i], times[i+1]] (clamped)."""
@@ -435,13 +445,25 @@ class _PlanData:
         i = int(np.searchsorted(times, t, side="right")) - 1
         return i, float((t - times[i]) / (times[i + 1] - times[i]))
 
-    def sample_all(self, t: float) -> tuple[PlanSample, np.ndarray, np.ndarray]:
-        """(``MotionPlan.sample(t)``, effector velocities (E, 3), accelerations (E, 3)) at t."""
+    def sample_all(self, t: float, hold: bool = False) -> tuple[PlanSample, np.ndarray, np.ndarray]:
+        """(``MotionPlan.sample(t)``, effector velocities (E, 3), accelerations (E, 3)) at t.
+
+        ``hold``: the feedforward controls (forces, torques, CoPs, q̈) are not interpolated but
+        held from the knot that ends the interval, k = i + 1 for t in (t_i, t_{i+1}] (k = i at
+        t = t_i): the planner's dynamics are backward Euler, l_{i+1} = l_i + Δ_i (m g + Σ f_{i+1})
+        (``kd_planner.dynamics.residual``), and its kinematics likewise, v_{i+1} = (q_{i+1} ⊖ q_i)/Δ_i,
+        a_{i+1} = (v_{i+1} − v_i)/Δ_i. So over (t_i, t_{i+1}] the momentum rate is the one of the
+        wrenches of knot i + 1 and the acceleration is a_{i+1}, exactly the derivatives of the
+        linearly interpolated momenta and velocities; a linear blend of knots i and i + 1 lags them
+        by half a knot, and around a lift-off drops the force of the leaving foot a knot early.
+        """
         plan = self.plan
         i, s = self.bracket(t)
         j = i + 1
         row = np.multiply(self._packed[i], 1.0 - s)
         row += s * self._packed[j]
+        if hold:
+            row[self._held] = self._packed[j if s > 0.0 else i, self._held]
         out = {name: row[cols].reshape(shape) for name, cols, shape in self._layout}
         orientations = plan.effector_orientations[i].copy()
         for k in self._flat_indices:
@@ -708,7 +730,7 @@ class Controller:
     def _execute_references(self, tau_p: float, measured: MeasuredState):  # type: ignore[no-untyped-def]
         assert self.plan is not None and self._plan_data is not None
         plan, data, st, s = self.plan, self._plan_data, self.state, self.settings
-        sample, effector_velocities, effector_accelerations = data.sample_all(tau_p)
+        sample, effector_velocities, effector_accelerations = data.sample_all(tau_p, s.feedforward_hold)
         n_e = len(plan.effectors)
         com, h = st.com, st.h
         dh = np.empty(9)

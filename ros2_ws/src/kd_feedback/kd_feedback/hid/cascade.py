@@ -60,6 +60,7 @@ contacts change.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -104,6 +105,10 @@ class HidSettings:
     vertical momentum rate in Solo12's two-leg stances; 0.1 / 0.1 (with the controller's
     ``plan_swing_weight``) keep pace standing. ``weight_swing`` stays 1: the controller
     lowers it while a plan executes, and balance needs it to land airborne feet.
+
+    ``weight_momentum_linear`` / ``weight_momentum_angular`` = None (the default) take the
+    robot's value of ``ROBOT_MOMENTUM_WEIGHTS`` (``for_robot``; the inverse dynamics resolves
+    them for its robot), an explicit number is used as given.
     """
 
     friction_facets: int = 4
@@ -111,8 +116,8 @@ class HidSettings:
     torque_limit_scale: float = 1.0
     stance_velocity_gain: float = 10.0
     weight_force: float = 1e-2
-    weight_momentum_linear: float = 1.0
-    weight_momentum_angular: float = 0.1
+    weight_momentum_linear: float | None = None
+    weight_momentum_angular: float | None = None
     weight_base_orientation: float = 0.1
     weight_posture: float = 0.05
     weight_swing: float = 1.0
@@ -142,6 +147,44 @@ class HidSettings:
                 raise KdError(f"HidSettings.{name}={value} must be > 0")
         if self.friction_facets < 3:
             raise KdError(f"HidSettings.friction_facets={self.friction_facets} must be >= 3")
+        for name in ("weight_momentum_linear", "weight_momentum_angular"):
+            value = getattr(self, name)
+            if value is not None and not value >= 0.0:
+                raise KdError(f"HidSettings.{name}={value} must be >= 0 or None (the robot's default)")
+
+    def for_robot(self, robot_name: str) -> HidSettings:
+        """These settings with the momentum-rate weights left at None set from
+        ``ROBOT_MOMENTUM_WEIGHTS`` (robot ``robot_name``, else its ``"default"`` row)."""
+        linear, angular = ROBOT_MOMENTUM_WEIGHTS.get(robot_name, ROBOT_MOMENTUM_WEIGHTS["default"])
+        return dataclasses.replace(
+            self,
+            weight_momentum_linear=linear
+            if self.weight_momentum_linear is None
+            else self.weight_momentum_linear,
+            weight_momentum_angular=(
+                angular if self.weight_momentum_angular is None else self.weight_momentum_angular
+            ),
+        )
+
+
+#: Rank-2 momentum-rate weights (linear, angular rows) per robot, the one place they are set.
+#: The other rank-2 rows are joint (rad/s²) and base/foot accelerations; with the momentum rows
+#: in m/s² (divided by the mass) the balance between them depends on the robot.
+#: ``scripts/bench/execution.py`` (library MuJoCo loop, every shipped motion):
+#: - default (Talos): (1.0, 0.1), see ``HidSettings``.
+#: - solo12: (10.0, 10.0). Solo12's legs are light, so its plans move the joints at tens of
+#:   rad/s² (bound, gallop up to ~100 rad/s² between knots); in the two-leg stances of bound,
+#:   gallop and pace the plan's base pitch and joint accelerations do not match the plan's
+#:   wrenches in the direction the two point contacts cannot act on (the moment about the line
+#:   through the feet), so at (1.0, 0.1) the posture, base-orientation and swing rows (costs of
+#:   10²-10³ on the plan's own state) win over the momentum rate: bound fell at 0.84 s, gallop at
+#:   0.78 s. At (10, 10) both complete (CoM rms 3.8 / 4.4 cm) and jump, trot, walk, pace and
+#:   step_over_box still do; at (30, 30) pace falls and the base-orientation rows lose too much
+#:   (rearing tilts the base by 55 deg).
+ROBOT_MOMENTUM_WEIGHTS: dict[str, tuple[float, float]] = {
+    "default": (1.0, 0.1),
+    "solo12": (10.0, 10.0),
+}
 
 
 @dataclass(frozen=True)
@@ -272,8 +315,9 @@ class HierarchicalInverseDynamics:
 
     def __init__(self, robot: RobotModel, settings: HidSettings | None = None) -> None:
         self.robot = robot
-        self.settings = settings or HidSettings()
+        self.settings = (settings or HidSettings()).for_robot(robot.name)
         s = self.settings
+        assert s.weight_momentum_linear is not None and s.weight_momentum_angular is not None
         self.nv = robot.nv
         self.mass = robot.mass
         self.kinds = {e.name: e.contact for e in robot.end_effectors}
