@@ -36,4 +36,8 @@ dynamics:
   max_iterations: 30
   tolerance: 1.0e-4
 kinematics: {}
-kinodynamic: {}
+# Standing on the front feet with the CoM over them puts ~2.3 N m on the front hips just to hold
+# still; the unlimited plan peaks at 2.9-3.0 N m (> 2.7 N m, the motors' limit) and the robot tips in
+# simulation. The linearized joint-torque rows of Sec. 3.4.1.4 keep the plan within the limits.
+kinodynamic:
+  torque_limits: true
