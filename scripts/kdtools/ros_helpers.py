@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import importlib
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import rclpy
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from kd_core.qos import reliable_qos
 
@@ -16,6 +17,48 @@ from kd_core.qos import reliable_qos
 # client's response reader, DDS drops the reply (seen once: a plan the planner logged as sent never
 # arrived). A new client therefore lets discovery run this long before its first request.
 RESPONSE_MATCH_GRACE_SEC = 0.5
+
+
+class RawMessages(Sequence[Any]):
+    """Serialized messages of one type, stored as received and decoded when read.
+
+    Taking raw bytes costs a spinning client a fraction of decoding every message, so it
+    keeps up with 1 kHz topics on a loaded machine (a reader that falls behind loses
+    samples: the bridge's reliable writers keep only the last 5). Reading one item decodes
+    that item; iterating or slicing decodes all (each message once).
+    """
+
+    def __init__(self, msg_type: Any) -> None:
+        self.msg_type = msg_type
+        self._raw: list[bytes] = []
+        self._decoded: dict[int, Any] = {}
+
+    def append(self, data: bytes) -> None:
+        self._raw.append(data)
+
+    def clear(self) -> None:
+        self._raw.clear()
+        self._decoded.clear()
+
+    def __len__(self) -> int:
+        return len(self._raw)
+
+    def _item(self, i: int) -> Any:
+        msg = self._decoded.get(i)
+        if msg is None:
+            msg = self._decoded[i] = deserialize_message(self._raw[i], self.msg_type)
+        return msg
+
+    def __getitem__(self, index: Any) -> Any:
+        if isinstance(index, slice):
+            return [self._item(i) for i in range(*index.indices(len(self._raw)))]
+        i = index + len(self._raw) if index < 0 else index
+        if not 0 <= i < len(self._raw):
+            raise IndexError(f"index {index} out of range for {len(self._raw)} messages")
+        return self._item(i)
+
+    def __iter__(self) -> Iterator[Any]:
+        return (self._item(i) for i in range(len(self._raw)))
 
 
 class Client:
@@ -83,9 +126,11 @@ class Client:
         return future.result()
 
     def subscribe(self, topic: str, msg_type: Any, callback: Callable[[Any], None], *,
-                  depth: int = 10, transient_local: bool = False) -> Any:  # fmt: skip
+                  depth: int = 10, transient_local: bool = False, raw: bool = False) -> Any:  # fmt: skip
+        """A reliable subscription; ``raw``: the callback gets the serialized bytes (no decoding,
+        several times cheaper per message: a 1 kHz topic then keeps up on a loaded machine)."""
         qos = reliable_qos(depth, transient_local=transient_local)
-        return self.node.create_subscription(msg_type, topic, callback, qos)
+        return self.node.create_subscription(msg_type, topic, callback, qos, raw=raw)
 
     def collect(self, topic: str, msg_type: Any, count: int, timeout_sec: float, **kwargs: Any) -> list[Any]:
         """Receive up to ``count`` messages of ``topic`` within ``timeout_sec``."""

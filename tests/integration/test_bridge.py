@@ -18,7 +18,7 @@ pytest.importorskip("kd_msgs.msg")
 
 from geometry_msgs.msg import Point, Vector3
 from kdtools.launcher import Graph, NodeSpec
-from kdtools.ros_helpers import Client
+from kdtools.ros_helpers import Client, RawMessages
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
@@ -62,12 +62,14 @@ class Samples:
     """Latest-first buffers of the bridge's topics, filled while the client spins."""
 
     def __init__(self, client: Client) -> None:
-        self.base: list[Odometry] = []
-        self.contacts: list[ContactWrenches] = []
+        self.base = RawMessages(Odometry)
+        self.contacts = RawMessages(ContactWrenches)
         self.status: list[BridgeStatus] = []
         node = client.node
-        node.create_subscription(Odometry, "/base_state", self.base.append, SAMPLE_QOS)
-        node.create_subscription(ContactWrenches, "/contact_wrenches", self.contacts.append, SAMPLE_QOS)
+        node.create_subscription(Odometry, "/base_state", self.base.append, SAMPLE_QOS, raw=True)
+        node.create_subscription(
+            ContactWrenches, "/contact_wrenches", self.contacts.append, SAMPLE_QOS, raw=True
+        )
         node.create_subscription(BridgeStatus, "/mujoco_bridge/status", self.status.append, 10)
 
     def sim_time(self) -> float:
@@ -395,8 +397,8 @@ def test_lockstep_is_deterministic() -> None:
     runs = []
     for _ in range(2):
         with bridge_graph("solo12") as graph, Client(graph.domain_id, "bridge_test") as client:
-            states: list[JointState] = []
-            client.subscribe("/joint_states", JointState, states.append, depth=2000)
+            states = RawMessages(JointState)
+            client.subscribe("/joint_states", JointState, states.append, depth=2000, raw=True)
             samples = Samples(client)
             wait_for_controller(client, samples)
             response = reset(client, q=q0.tolist())
@@ -453,14 +455,20 @@ def test_base_state_carries_pinocchio_conventions(solo: Any) -> None:
     q[3:7] = [0.0, 0.0, math.sin(math.pi / 4), math.cos(math.pi / 4)]  # yaw 90 deg: base x = world y
     v = np.zeros(robot.nv)
     v[0:6] = [0.3, -0.2, 0.1, 0.05, -0.04, 0.6]
-    received: list[Odometry] = []
-    subscription = client.subscribe("/base_state", Odometry, received.append, depth=1000)
+    received = RawMessages(Odometry)
+    subscription = client.subscribe("/base_state", Odometry, received.append, depth=1000, raw=True)
     client.spin_for(0.5)
-    response = reset(client, q=q.tolist(), v=v.tolist())
-    assert response.success
-    t_new = round(float(response.message.split("stamped t=")[1].split(" s")[0]) * 1000)
-    assert client.spin_until(lambda: any(round(stamp_sec(m) * 1000) == t_new for m in received), 10.0)
-    msg = next(m for m in received if round(stamp_sec(m) * 1000) == t_new)
+    msg = None
+    for _attempt in range(3):  # a reader > 5 samples behind the writer has lost that state: reset again
+        received.clear()
+        response = reset(client, q=q.tolist(), v=v.tolist())
+        assert response.success
+        t_new = round(float(response.message.split("stamped t=")[1].split(" s")[0]) * 1000)
+        client.spin_for(0.5)
+        msg = next((m for m in received if round(stamp_sec(m) * 1000) == t_new), None)
+        if msg is not None:
+            break
+    assert msg is not None, "the state stamped at the reset never arrived (3 resets)"
     p, o, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
     assert msg.header.frame_id == "world" and msg.child_frame_id == robot.base_frame
     np.testing.assert_allclose([p.x, p.y, p.z, o.x, o.y, o.z, o.w], q[0:7], rtol=0, atol=1e-15)

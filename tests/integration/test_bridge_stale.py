@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("kd_msgs.msg")
 
 from kdtools.launcher import Graph, NodeSpec
-from kdtools.ros_helpers import Client
+from kdtools.ros_helpers import Client, RawMessages
 from sensor_msgs.msg import JointState
 
 from kd_core.robots import load_robot
@@ -49,11 +49,11 @@ def test_publisher_stops_then_damping_within_the_timeout() -> None:
         wait_topics=["/joint_torque_cmd"],
     )
     with Graph([bridge, hold], timeout_sec=90.0) as graph, Client(graph.domain_id, "stale_test") as client:
-        states: list[JointState] = []
-        commands: list[JointTorqueCommand] = []
+        states = RawMessages(JointState)
+        commands = RawMessages(JointTorqueCommand)
         status: list[BridgeStatus] = []
-        client.subscribe("/joint_states", JointState, states.append, depth=2000)
-        client.subscribe("/joint_torque_cmd", JointTorqueCommand, commands.append, depth=2000)
+        client.subscribe("/joint_states", JointState, states.append, depth=2000, raw=True)
+        client.subscribe("/joint_torque_cmd", JointTorqueCommand, commands.append, depth=2000, raw=True)
         client.subscribe("/mujoco_bridge/status", BridgeStatus, status.append)
         assert client.spin_until(lambda: bool(commands), 30.0), "the posture hold never answered"
 
