@@ -2,18 +2,26 @@
 # Bench-only extra: install TSID (stack-of-tasks, `tsid` Python bindings) into the project venv, so that
 # scripts/bench/hid.py can time it beside our HID. NOT part of setup.sh / requirements.txt: CI never builds it.
 #   scripts/bench/install_tsid.sh
-# libtsid has only an sdist on PyPI: the first run builds it from source, ~10 min on this 2-core machine
-# (CMEEL_JOBS=1 keeps the C++ build within memory); later runs reuse pip's wheel cache.
+# libtsid has only an sdist on PyPI, and the PyPI wheel of the tsid bindings was built against another
+# pinocchio ABI (with pin 4.1.0 `import tsid` works but tsid.RobotWrapper(model) raises MemoryError or
+# aborts with "double free"), so BOTH are built from source against the installed pin 4.1.0: ~10 min
+# for libtsid plus ~10 min for the bindings the first time on this 2-core machine (CMEEL_JOBS=1 keeps
+# the C++ build within memory); later runs reuse pip's wheel cache and take seconds.
 # It only ADDS packages: every version it would install is checked first against what is installed, and
-# it aborts, installing nothing more, if an installed package would change version. Idempotent.
+# it aborts, installing nothing more, if an installed package would change version (the one exception:
+# a broken tsid 1.10.0 binding, which only this script installs, is replaced by the same version built
+# here). Idempotent: nothing to do when tsid imports and builds a RobotWrapper of a pinocchio model.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 cd "$ROOT"
 # shellcheck disable=SC1091
 . scripts/env.sh
 
-if python -c "import tsid" > /dev/null 2>&1; then
-  echo "[install_tsid] tsid already importable ($(python -c 'import tsid; print(tsid.__file__)' 2> /dev/null)): nothing to do"
+# The probe: import, and the pinocchio model crossing into the bindings (what an ABI mismatch breaks).
+PROBE="import warnings; warnings.simplefilter('ignore'); import pinocchio as pin, tsid
+w = tsid.RobotWrapper(pin.buildSampleModelHumanoid(), False); assert w.na == w.nv - 6"
+if python -c "$PROBE" > /dev/null 2>&1; then
+  echo "[install_tsid] tsid already works ($(python -W ignore -c 'import tsid; print(tsid.__file__)' 2> /dev/null)): nothing to do"
   exit 0
 fi
 
@@ -59,7 +67,7 @@ if changes:
 EOF
 }
 
-echo "[install_tsid] step 1/3: build dependencies ${BUILD_DEPS[*]}"
+echo "[install_tsid] step 1/4: build dependencies ${BUILD_DEPS[*]}"
 pip install --quiet --dry-run --report "$work/deps.json" "${BUILD_DEPS[@]}"
 new_deps=$(check_plan "$work/deps.json")
 if [ -n "$new_deps" ]; then
@@ -67,17 +75,29 @@ if [ -n "$new_deps" ]; then
   pip install --quiet --no-deps $new_deps
 fi
 
-echo "[install_tsid] step 2/3: building libtsid 1.10.0 from its sdist (~10 min the first time; then cached)"
+echo "[install_tsid] step 2/4: building libtsid 1.10.0 from its sdist (~10 min the first time; then cached)"
 CMEEL_JOBS=1 pip wheel --quiet --no-deps --wheel-dir "$work/wheels" libtsid==1.10.0
+echo "[install_tsid] step 3/4: building the tsid 1.10.0 bindings from their sdist (~10 min the first time)"
+CMEEL_JOBS=1 pip wheel --quiet --no-deps --no-binary tsid --find-links "$work/wheels" --wheel-dir "$work/wheels" \
+  tsid==1.10.0
 
-echo "[install_tsid] step 3/3: ${TSID_PKGS[*]}"
-pip install --quiet --dry-run --report "$work/tsid.json" --find-links "$work/wheels" "${TSID_PKGS[@]}"
-new_tsid=$(check_plan "$work/tsid.json")
+echo "[install_tsid] step 4/4: ${TSID_PKGS[*]}"
+pip install --quiet --dry-run --report "$work/tsid.json" --no-index --find-links "$work/wheels" \
+  --no-deps "${TSID_PKGS[@]}"
+plan=$(check_plan "$work/tsid.json")  # aborts (set -e) if a version would change
+new_tsid=$(printf '%s\n' "$plan" | grep -v -i "^tsid==" || true)
+# Requirements of tsid/libtsid other than themselves must already be met (checked by pip check below);
+# the two are installed from the wheels just built, tsid replacing a broken prebuilt binding if any.
 if [ -n "$new_tsid" ]; then
   # shellcheck disable=SC2086
-  pip install --quiet --no-deps --find-links "$work/wheels" $new_tsid
+  pip install --quiet --no-deps --no-index --find-links "$work/wheels" $new_tsid
 fi
+pip install --quiet --no-deps --no-index --force-reinstall --find-links "$work/wheels" tsid==1.10.0
 
+if ! python -c "$PROBE" > /dev/null 2>&1; then
+  echo "[install_tsid] FAILED: tsid installed but the RobotWrapper probe fails" >&2
+  exit 1
+fi
 python -W ignore -c "import tsid; print('[install_tsid] tsid', tsid.__file__)"
 # Every declared requirement of what was added must be met by what is installed.
 pip check 2>&1 | grep -i -E "^(tsid|libtsid|eiquadprog|jrl-cmakemodules|cmeel-eigen|cmeel-urdfdom-headers) " && {
