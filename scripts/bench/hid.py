@@ -67,7 +67,13 @@ import numpy as np
 
 from kd_core.plan import MotionPlan
 from kd_core.robots import RobotModel, load_robot
-from kd_feedback.controller import Controller, ControllerSettings, MeasuredState, SimulatorInterface
+from kd_feedback.controller import (
+    Controller,
+    ControllerSettings,
+    MeasuredState,
+    SimulatorInterface,
+    _plan_momentum_rate,  # the exact feedforward our ticks use
+)
 
 INSTALL_TSID = "scripts/bench/install_tsid.sh"
 GRAVITY = 9.81
@@ -187,6 +193,7 @@ class PeerProblem:
     max_normal_force: float
     swing: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # name: (p, R)
     swing_weight: float = 1.0
+    momentum_rate_ff: np.ndarray = field(default_factory=lambda: np.zeros(6))  # plan's [l̇; k̇]
 
 
 class TsidPeer:
@@ -242,11 +249,15 @@ class TsidPeer:
             self.formulation.addRigidContact(contact, force_weight, 1.0, False)  # motion: priority 0
             self._keep.append(contact)
 
-        def sample(value: np.ndarray) -> object:
+        def sample(
+            value: np.ndarray, feedforward: np.ndarray | None = None, derivative: bool = False
+        ) -> object:
+            """Constant reference; ``feedforward`` is its second derivative (or first, ``derivative``)."""
             ref = tsid.TrajectorySample(value.size)
+            ff = np.zeros(value.size) if feedforward is None else np.asarray(feedforward, dtype=float)
             ref.value(value)
-            ref.derivative(np.zeros(value.size))
-            ref.second_derivative(np.zeros(value.size))
+            ref.derivative(ff if derivative else np.zeros(value.size))
+            ref.second_derivative(np.zeros(value.size) if derivative else ff)
             self._keep.append(ref)
             return ref
 
@@ -258,14 +269,14 @@ class TsidPeer:
         com = tsid.TaskComEquality("com", self.wrapper)
         com.setKp(settings.com_kp * ones3)
         com.setKd(settings.lmom_kd * ones3)
-        com.setReference(sample(problem.com))
+        com.setReference(sample(problem.com, problem.momentum_rate_ff[:3] / m))
         self.formulation.addMotionTask(com, hs.weight_momentum_linear, 1, 0.0)
         self._keep.append(com)
         if hs.weight_momentum_angular > 0.0:
             am = tsid.TaskAMEquality("am", self.wrapper)
             am.setKp(settings.amom_kd * ones3)
             am.setKd(0.0 * ones3)
-            am.setReference(sample(np.zeros(3)))
+            am.setReference(sample(np.zeros(3), problem.momentum_rate_ff[3:], derivative=True))
             self.formulation.addMotionTask(am, hs.weight_momentum_angular / m**2, 1, 0.0)
             self._keep.append(am)
         n = robot.num_joints
@@ -313,6 +324,15 @@ class TsidPeer:
         hqp = self.formulation.computeProblemData(t, q, v)
         solution = self.solver.solve(hqp)
         return self.formulation.getActuatorForces(solution), solution
+
+    def vertical_momentum_rate(self, q: np.ndarray, v: np.ndarray, solution: object) -> float:
+        """m c̈_z [N] of the solution's accelerations (pinocchio, independent of TSID's tasks)."""
+        import pinocchio as pin
+
+        a = np.asarray(self.formulation.getAccelerations(solution))
+        data = self.robot.model.createData()
+        pin.centerOfMass(self.robot.model, data, q, v, a)
+        return float(self.robot.mass * data.acom[0][2])
 
     def normal_force_sum(self, solution: object) -> float:
         """Σ over the stance contacts of the world-z contact force components [N]."""
@@ -370,6 +390,9 @@ def plan_problem(robot: RobotModel, plan: MotionPlan, stance: list[str]) -> Peer
         max_normal_force=3.0 * robot.mass * GRAVITY,  # Controller._execute_references, blend 1
         swing=swing,
         swing_weight=ControllerSettings().plan_swing_weight,
+        # The controller's own feedforward ḣ_plan of this plan (its wrenches are not balanced about
+        # the CoM once a foot swings: a non-zero k̇ reference, used by our momentum task).
+        momentum_rate_ff=np.array(_plan_momentum_rate(plan.sample(float(plan.times[0])), robot.mass)),
     )
 
 
@@ -391,6 +414,7 @@ def bench_peer(
     peer = TsidPeer(robot, problem, states[0].q, states[0].v)
     tau0, solution0 = peer.tick(states[0].t, states[0].q, states[0].v)
     force_sum = peer.normal_force_sum(solution0)
+    newton = peer.vertical_momentum_rate(states[0].q, states[0].v, solution0) + robot.mass * GRAVITY
     for state in states[:100]:  # warm up like ours
         peer.tick(state.t, state.q, state.v)
     times_us, cpu_us, failures, dtau = [], [], 0, []
@@ -423,6 +447,9 @@ def bench_peer(
             "m_g_N": mg,
             "force_sum_over_mg": force_sum / mg,
             "force_sum_within_2_percent": bool(abs(force_sum / mg - 1.0) <= 0.02),
+            # Newton on the solution: Σ f_z = m (g + c̈_z), c̈ from TSID's own q̈ (a swing start
+            # accelerates the CoM, so there Σ f_z ≠ m g).
+            "force_sum_over_m_g_plus_com_acc": force_sum / newton,
             "first_state_torques_within_limits": bool(np.all(np.abs(tau0) <= tau_max * (1 + 1e-6))),
             "tau_vs_ours_max_over_tau_max": {
                 "p50": float(np.percentile(dtau, 50)),
