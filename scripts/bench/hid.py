@@ -3,7 +3,10 @@
 
     python scripts/bench/hid.py --json out/bench/hid.json [--ticks 5000] [--ros-sim-sec 5] [--no-ros]
 
-Writes {"ticks": [...], "peer": [...], "closed_loop": [...], "machine": {...}}:
+    python scripts/bench/hid.py --json /tmp/hid.json --no-ros --no-peer   # without the TSID peer
+
+Writes {"ticks": [...], "peer": [...], "peer_info": {...}, "peer_hold": [...], "closed_loop": [...],
+"machine": {...}}:
 
 - ticks: per robot and contact configuration, percentiles (p50_us, p99_us, max_us: wall
   time; thread_cpu: CPU time of the ticking thread, which excludes preemption by other
@@ -24,11 +27,15 @@ Writes {"ticks": [...], "peer": [...], "closed_loop": [...], "machine": {...}}:
   the closed-loop states with our balance references; swing: the same states with the static
   plan's references), timed like ours (wall and thread CPU, p50/p90/p99/max) around
   ``computeProblemData + SolverHQuadProgFast.solve + getActuatorForces``; ``ratio_ours_over_tsid``
-  gives our p50/p99 thread-CPU over TSID's. Sanity per entry: the TSID contact forces of the first
-  replayed state against m g (``force_sum_over_mg``), solver failures, TSID torque against ours on
-  the same states; and once per robot TSID balances the robot alone in the MuJoCo simulator
-  (``closed_loop_hold``). When tsid is missing (or crashes in a probe subprocess) the bench still
-  runs and ``peer`` says why and how to install it.
+  gives our p50/p99 thread-CPU over TSID's. Sanity per entry (``sanity``): on the first replayed
+  state the TSID contact forces against m g (the standing state: within 2 %) and against
+  m (g + c̈_z) of TSID's own q̈ (Newton, every configuration), solver failures, and TSID's torques
+  against ours on the same states (max |Δτ|/tau_max: when no inequality is active both solve the
+  same objective, so they agree closely); ``peer_hold``: once per robot TSID alone balances the
+  robot 1 s in the MuJoCo simulator. ``peer_info`` says whether TSID was usable; when tsid is
+  missing, or a probe subprocess fails (the PyPI tsid wheel built against another pinocchio ABI
+  imports, then aborts), the bench still runs, ``peer`` is empty and ``peer_info`` says why and
+  how to install it.
 
   Equivalent (same numbers as ``HidSettings`` / ``ControllerSettings``): contacts (3D points for
   Solo12's feet, 6D soles for Talos, μ = 0.7, normal force in [0, f_max], contact acceleration
@@ -39,7 +46,9 @@ Writes {"ticks": [...], "peer": [...], "closed_loop": [...], "machine": {...}}:
   Kp = amom_kd on k, weight = our angular weight / m²), posture (Kp 100, Kd 20, weight 0.05),
   base orientation (TaskSE3Equality on the base, orientation only by mask, Kp 100, Kd 20, weight
   0.1), swing foot (TaskSE3Equality, world axes, translation only for points, 6D for soles, Kp 400,
-  Kd 40, weight = plan_swing_weight 0.2), actuation bounds ±tau_max (hard).
+  Kd 40, weight = plan_swing_weight 0.2), actuation bounds ±tau_max (hard); the swing problems'
+  CoM / AM references carry the controller's own plan feedforward ḣ_plan (non-zero k̇ once a
+  foot swings, the static plan's wrenches being unbalanced about the CoM).
   Different: TSID solves ONE weighted QP (hard level 0 + weighted level 1, eiquadprog) where ours
   is the strict 2-rank cascade (proxsuite, with its fast path / active-set shortcut that usually
   makes it one KKT solve); TSID parametrizes a sole by 4 corner forces (12 variables, a 4-facet
@@ -88,8 +97,8 @@ PEER_NOTES = {
         "weight = our linear momentum-rate weight; TaskAMEquality Kp amom_kd, weight = our angular "
         "weight/m^2; posture Kp 100 Kd 20 w 0.05; base SE3 orientation-only mask Kp 100 Kd 20 w 0.1; "
         "swing SE3 (world axes, translation only for point feet) Kp 400 Kd 40 w plan_swing_weight; "
-        "actuation bounds +-tau_max hard; timed work: computeProblemData + SolverHQuadProgFast.solve + "
-        "getActuatorForces"
+        "actuation bounds +-tau_max hard; CoM/AM references carry the plan's momentum-rate feedforward "
+        "(swing); timed work: computeProblemData + SolverHQuadProgFast.solve + getActuatorForces"
     ),
     "different": (
         "TSID solves one weighted QP (hard level 0 + weighted level 1, eiquadprog) where ours is the "
@@ -446,10 +455,14 @@ def bench_peer(
             "first_state_force_sum_N": force_sum,
             "m_g_N": mg,
             "force_sum_over_mg": force_sum / mg,
-            "force_sum_within_2_percent": bool(abs(force_sum / mg - 1.0) <= 0.02),
-            # Newton on the solution: Σ f_z = m (g + c̈_z), c̈ from TSID's own q̈ (a swing start
-            # accelerates the CoM, so there Σ f_z ≠ m g).
+            # The recorded standing state (all feet down): the contact forces carry the weight.
+            "standing_force_sum_within_2_percent_of_mg": (
+                bool(abs(force_sum / mg - 1.0) <= 0.02) if configuration == "all_stance" else None
+            ),
+            # Newton on the solution: Σ f_z = m (g + c̈_z), c̈ from TSID's own q̈ (the swing start
+            # accelerates the CoM up, so there Σ f_z exceeds m g by design).
             "force_sum_over_m_g_plus_com_acc": force_sum / newton,
+            "newton_within_2_percent": bool(abs(force_sum / newton - 1.0) <= 0.02),
             "first_state_torques_within_limits": bool(np.all(np.abs(tau0) <= tau_max * (1 + 1e-6))),
             "tau_vs_ours_max_over_tau_max": {
                 "p50": float(np.percentile(dtau, 50)),

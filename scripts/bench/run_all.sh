@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Run every benchmark, one after the other (they measure time: never in parallel),
 # writing out/bench/<name>.json (plus plots beside some). Not part of the test suite.
+# hid's TSID peer runs only where scripts/bench/install_tsid.sh was run (bench-only extra, ~10 min
+# source build once; never in setup.sh / CI); without it hid.json records the peer as missing.
 #   scripts/bench/run_all.sh [name ...]     e.g. scripts/bench/run_all.sh dynamics hid
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
