@@ -646,7 +646,7 @@ def main() -> None:
             "peer": "tsid",
             "available": False,
             "reason": f"TSID not usable: {detail}; no peer was run (ratio unavailable)",
-            "install": f"{INSTALL_TSID} (bench-only, ~10 min source build the first time)",
+            "install": f"{INSTALL_TSID} (bench-only, ~16 min source build the first time)",
         }
     out["peer_hold"] = []
     for name in args.robots:

@@ -5,7 +5,7 @@
 # libtsid has only an sdist on PyPI, and the PyPI wheel of the tsid bindings was built against another
 # pinocchio ABI (with pin 4.1.0 `import tsid` works but tsid.RobotWrapper(model) raises MemoryError or
 # aborts with "double free"), so BOTH are built from source against the installed pin 4.1.0: ~10 min
-# for libtsid plus ~10 min for the bindings the first time on this 2-core machine (CMEEL_JOBS=1 keeps
+# for libtsid plus ~6 min for the bindings the first time on this 2-core machine (CMEEL_JOBS=1 keeps
 # the C++ build within memory); later runs reuse pip's wheel cache and take seconds.
 # It only ADDS packages: every version it would install is checked first against what is installed, and
 # it aborts, installing nothing more, if an installed package would change version (the one exception:
@@ -77,7 +77,7 @@ fi
 
 echo "[install_tsid] step 2/4: building libtsid 1.10.0 from its sdist (~10 min the first time; then cached)"
 CMEEL_JOBS=1 pip wheel --quiet --no-deps --wheel-dir "$work/wheels" libtsid==1.10.0
-echo "[install_tsid] step 3/4: building the tsid 1.10.0 bindings from their sdist (~10 min the first time)"
+echo "[install_tsid] step 3/4: building the tsid 1.10.0 bindings from their sdist (~6 min the first time; then cached)"
 CMEEL_JOBS=1 pip wheel --quiet --no-deps --no-binary tsid --find-links "$work/wheels" --wheel-dir "$work/wheels" \
   tsid==1.10.0
 
