@@ -429,3 +429,30 @@ def test_feedforward_hold_is_the_derivative_of_the_interpolated_plan():
         np.testing.assert_allclose(
             data.sample_all(float(plan.times[k]), hold=True)[0].a, plan.a[k], atol=1e-12
         )
+
+
+def test_joint_correction_limit_per_robot_table():
+    """None takes the robot's row of ROBOT_JOINT_CORRECTION_LIMITS (unknown robot: the default
+    row), an explicit value is kept, and the bound is what clips the K_q correction."""
+    from kd_feedback.controller import ROBOT_JOINT_CORRECTION_LIMITS
+
+    assert (
+        ControllerSettings().for_robot("talos").joint_correction_limit
+        == ROBOT_JOINT_CORRECTION_LIMITS["talos"]
+    )
+    assert (
+        ControllerSettings().for_robot("no_such_robot").joint_correction_limit
+        == (ROBOT_JOINT_CORRECTION_LIMITS["default"])
+    )
+    assert ControllerSettings(joint_correction_limit=3.0).for_robot("talos").joint_correction_limit == 3.0
+    assert ROBOT_JOINT_CORRECTION_LIMITS["talos"] < ROBOT_JOINT_CORRECTION_LIMITS["default"]
+    for name in ("solo12", "talos"):
+        robot = load_robot(name)
+        controller = Controller(robot)
+        limit = ROBOT_JOINT_CORRECTION_LIMITS.get(name, ROBOT_JOINT_CORRECTION_LIMITS["default"])
+        assert controller.settings.joint_correction_limit == limit
+        q = robot.standing_configuration()
+        controller.tick(MeasuredState(0.0, q, np.zeros(robot.nv), None))  # fills the state
+        dtau = np.full(robot.num_joints, 1e4)  # a torque correction far beyond any bound
+        correction = controller._joint_correction(dtau, ())  # free inertia: M⁻¹ Sᵀ δτ
+        assert np.max(np.abs(correction)) == pytest.approx(limit)

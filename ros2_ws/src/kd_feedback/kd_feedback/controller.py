@@ -71,7 +71,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -177,7 +177,7 @@ class ControllerSettings:
         fallback_decay: per failed tick factor on the last valid torques.
         fallback_damping: joint damping of the safe command [N m s/rad].
         joint_correction_limit: bound on each joint's K_q acceleration correction δq̈ [rad/s²]
-            (<= 0: unbounded).
+            (<= 0: unbounded; None, the default: the robot's ``ROBOT_JOINT_CORRECTION_LIMITS``).
         contact_consistent_correction: map δτ = K_q δx to accelerations through the
             contact-constrained inverse inertia (True) or the free one, M⁻¹ (False).
         joint_gain_trust_m: (full, none) CoM errors [m] between which the K_q correction
@@ -217,7 +217,7 @@ class ControllerSettings:
     jump_position: float = 0.005
     fallback_decay: float = 0.95
     fallback_damping: float = 0.1
-    joint_correction_limit: float = 50.0
+    joint_correction_limit: float | None = None
     contact_consistent_correction: bool = True
     joint_gain_trust_m: tuple[float, float] = (0.02, 0.04)
     landing_speed: float = 0.6
@@ -249,6 +249,28 @@ class ControllerSettings:
             )
         if not 0.0 <= self.fallback_decay <= 1.0:
             raise KdError(f"ControllerSettings.fallback_decay={self.fallback_decay} must be in [0, 1]")
+
+    def for_robot(self, robot_name: str) -> ControllerSettings:
+        """These settings with ``joint_correction_limit`` = None set from
+        ``ROBOT_JOINT_CORRECTION_LIMITS`` (robot ``robot_name``, else its ``"default"`` row)."""
+        if self.joint_correction_limit is not None:
+            return self
+        limit = ROBOT_JOINT_CORRECTION_LIMITS.get(robot_name, ROBOT_JOINT_CORRECTION_LIMITS["default"])
+        return replace(self, joint_correction_limit=limit)
+
+
+#: Bound on the K_q joint-acceleration correction per robot [rad/s²], the one place it is set
+#: (``scripts/bench/execution.py``, library MuJoCo loop, every shipped motion):
+#: - default (Solo12): 50. At 10 Solo12 pace falls at 1.75 s (completes at 50).
+#: - talos: 10. In walk_down_up the plan swings the arms through ~1 rad at up to 3.65 rad/s to
+#:   make its angular momentum (peak 9.9 kg m²/s, 1.6 in walk); with the correction bounded at
+#:   50 rad/s² the K_q term drives the saturated shoulders further and the robot falls at
+#:   3.4 s; at 0.001 / 5 / 10 / 20 / 30 it completes (CoM rms 14-27 mm), walk and stairs_up
+#:   still complete (CoM rms 3.0 / 7.4 mm).
+ROBOT_JOINT_CORRECTION_LIMITS: dict[str, float] = {
+    "default": 50.0,
+    "talos": 10.0,
+}
 
 
 @dataclass(frozen=True)
@@ -524,7 +546,7 @@ class Controller:
 
     def __init__(self, robot: RobotModel, settings: ControllerSettings | None = None) -> None:
         self.robot = robot
-        self.settings = settings or ControllerSettings()
+        self.settings = (settings or ControllerSettings()).for_robot(robot.name)
         self.hid = HierarchicalInverseDynamics(robot, self.settings.hid)
         self.state = DynamicsState(robot)
         self.n = robot.num_joints
@@ -859,8 +881,9 @@ class Controller:
             MinvJt = sol[:, 1:]
             dqdd = dqdd - MinvJt @ np.linalg.lstsq(Jc @ MinvJt, Jc @ dqdd, rcond=1e-10)[0]
         correction = dqdd[6:].copy()
-        if s.joint_correction_limit > 0.0:  # a bad K_q cannot run away
-            np.clip(correction, -s.joint_correction_limit, s.joint_correction_limit, out=correction)
+        limit = s.joint_correction_limit
+        if limit is not None and limit > 0.0:  # a bad K_q cannot run away
+            np.clip(correction, -limit, limit, out=correction)
         return correction
 
     def _reuse_contacts(self, contacts: tuple[Contact, ...]) -> tuple[Contact, ...]:
