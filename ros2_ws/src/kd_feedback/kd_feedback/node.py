@@ -247,29 +247,17 @@ class FeedbackNode(Node):
         self.measured_msg.header.frame_id = "world"
         tick = self.tick_node
         # order matters for the poller: contacts and base before the joint states that close a step
+        state_topics = (
+            (ContactWrenches, "/contact_wrenches", self._on_contacts),
+            (Odometry, "/base_state", self._on_base_state),
+            (JointState, "/joint_states", self._on_joint_states),
+            (Clock, "/clock", self._on_clock),
+        )
         self.tick_subscriptions = [
             tick.create_subscription(
-                ContactWrenches,
-                "/contact_wrenches",
-                self._on_contacts,
-                STATE_QOS,
-                callback_group=tick_group,
-                raw=True,
-            ),
-            tick.create_subscription(
-                Odometry, "/base_state", self._on_base_state, STATE_QOS, callback_group=tick_group, raw=True
-            ),
-            tick.create_subscription(
-                JointState,
-                "/joint_states",
-                self._on_joint_states,
-                STATE_QOS,
-                callback_group=tick_group,
-                raw=True,
-            ),
-            tick.create_subscription(
-                Clock, "/clock", self._on_clock, STATE_QOS, callback_group=tick_group, raw=True
-            ),
+                msg_type, topic, callback, STATE_QOS, callback_group=tick_group, raw=True
+            )
+            for msg_type, topic, callback in state_topics
         ]
         self.create_service(ExecutePlan, "~/execute", self._on_execute, callback_group=service_group)
         self.create_service(Trigger, "~/stop", self._on_stop, callback_group=service_group)
