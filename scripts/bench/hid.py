@@ -37,24 +37,9 @@ Writes {"ticks": [...], "peer": [...], "peer_info": {...}, "peer_hold": [...], "
   imports, then aborts), the bench still runs, ``peer`` is empty and ``peer_info`` says why and
   how to install it.
 
-  Equivalent (same numbers as ``HidSettings`` / ``ControllerSettings``): contacts (3D points for
-  Solo12's feet, 6D soles for Talos, μ = 0.7, normal force in [0, f_max], contact acceleration
-  J q̈ + J̇ q̇ = −10 J q̇ as a hard equality: TSID Kp = 0, Kd = 10, priority 0 = our rank 1),
-  contact-force regularization toward the same reference (m g shared equally, weight 1e-2/m²
-  since ours divides the force rows by m), CoM task (Kp = com_kp, Kd = lmom_kd, weight = our
-  linear momentum-rate weight: c̈ rows are our l̇/m rows), angular momentum task (TaskAMEquality,
-  Kp = amom_kd on k, weight = our angular weight / m²), posture (Kp 100, Kd 20, weight 0.05),
-  base orientation (TaskSE3Equality on the base, orientation only by mask, Kp 100, Kd 20, weight
-  0.1), swing foot (TaskSE3Equality, world axes, translation only for points, 6D for soles, Kp 400,
-  Kd 40, weight = plan_swing_weight 0.2), actuation bounds ±tau_max (hard); the swing problems'
-  CoM / AM references carry the controller's own plan feedforward ḣ_plan (non-zero k̇ once a
-  foot swings, the static plan's wrenches being unbalanced about the CoM).
-  Different: TSID solves ONE weighted QP (hard level 0 + weighted level 1, eiquadprog) where ours
-  is the strict 2-rank cascade (proxsuite, with its fast path / active-set shortcut that usually
-  makes it one KKT solve); TSID parametrizes a sole by 4 corner forces (12 variables, a 4-facet
-  pyramid at each corner) where ours has one 6D wrench with a 4-facet pyramid, CoP box and yaw
-  bound; TSID has no ε‖Dx‖² regularization; TSID's references are constant here (set once), ours
-  are recomputed by ``Controller.tick`` (plan sampling, PD references), and ours includes that work.
+  What is equivalent to our tick and what differs is written once, in ``PEER_NOTES`` (copied
+  into ``peer_info.notes``): same states, contacts, gains, weights and references; TSID solves one
+  weighted QP where ours is the 2-rank cascade, and a TSID sole is 4 corner forces.
 - closed_loop: the real graph over ROS (bridge in lockstep + feedback node, real DDS
   on loopback): sim seconds advanced over wall seconds, per robot and per feedback
   executor kind ("split", "single", "multi").
@@ -82,6 +67,7 @@ from kd_feedback.controller import (
     MeasuredState,
     SimulatorInterface,
     _plan_momentum_rate,  # the exact feedforward our ticks use
+    _rotation,  # (x, y, z, w) -> R, as our ticks convert
 )
 
 INSTALL_TSID = "scripts/bench/install_tsid.sh"
@@ -224,8 +210,6 @@ class TsidPeer:
                 f"tsid sees {self.wrapper.na} actuated joints, the robot has {robot.num_joints}"
             )
         self.formulation = tsid.InverseDynamicsFormulationAccForce("kd_peer", self.wrapper, False)
-        self.formulation.computeProblemData(0.0, q0, v0)
-        data = self.formulation.data()
         self._keep: list = []  # tasks, contacts and samples must outlive the formulation's references
         pin_data = robot.model.createData()
         pin.framesForwardKinematics(robot.model, pin_data, q0)
@@ -326,7 +310,6 @@ class TsidPeer:
             "n_eq": self.formulation.nEq,
             "n_in": self.formulation.nIn,
         }
-        del data
 
     def tick(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, object]:
         """The timed work: problem data, solve, actuator forces."""
@@ -365,7 +348,7 @@ def balance_problem(robot: RobotModel, controller: Controller, state: MeasuredSt
         data = robot.model.createData()
         com = pin.centerOfMass(robot.model, data, state.q)
         posture = state.q[7:]
-        rotation = pin.Quaternion(state.q[6], *state.q[3:6]).normalized().toRotationMatrix()
+        rotation = _rotation(state.q[3:7])
         stance = feet
     share = robot.mass * GRAVITY / len(stance)
     return PeerProblem(
@@ -380,13 +363,10 @@ def balance_problem(robot: RobotModel, controller: Controller, state: MeasuredSt
 
 def plan_problem(robot: RobotModel, plan: MotionPlan, stance: list[str]) -> PeerProblem:
     """The static plan's references (knot 0) as a TSID problem (what ``Controller`` executes)."""
-    import pinocchio as pin
-
     swing = {}
     for k, name in enumerate(plan.effectors):
         if name not in stance:
-            x, y, z, w = plan.effector_orientations[0, k]
-            rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+            rotation = _rotation(plan.effector_orientations[0, k])
             swing[name] = (np.array(plan.effector_positions[0, k], dtype=float), rotation)
     q = plan.q[0]
     share = robot.mass * GRAVITY / len(stance)
@@ -394,7 +374,7 @@ def plan_problem(robot: RobotModel, plan: MotionPlan, stance: list[str]) -> Peer
         stance=stance,
         com=np.array(plan.com[0], dtype=float),
         posture=np.array(q[7:], dtype=float),
-        base_rotation=pin.Quaternion(q[6], *q[3:6]).normalized().toRotationMatrix(),
+        base_rotation=_rotation(q[3:7]),
         force_reference={name: _force_reference(robot, name, share) for name in stance},
         max_normal_force=3.0 * robot.mass * GRAVITY,  # Controller._execute_references, blend 1
         swing=swing,

@@ -442,7 +442,7 @@ def test_joint_correction_limit_per_robot_table():
     )
     assert (
         ControllerSettings().for_robot("no_such_robot").joint_correction_limit
-        == (ROBOT_JOINT_CORRECTION_LIMITS["default"])
+        == ROBOT_JOINT_CORRECTION_LIMITS["default"]
     )
     assert ControllerSettings(joint_correction_limit=3.0).for_robot("talos").joint_correction_limit == 3.0
     assert ROBOT_JOINT_CORRECTION_LIMITS["talos"] < ROBOT_JOINT_CORRECTION_LIMITS["default"]
